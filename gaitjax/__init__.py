@@ -4,9 +4,29 @@ import os as _os
 import sys as _sys
 
 # Offscreen rendering (gaitjax render) needs an OpenGL platform chosen before mujoco is first
-# imported: without a display, EGL (a GPU driver, or Mesa on a CPU). MUJOCO_GL=osmesa or glfw
-# set by the user is respected.
-if _sys.platform.startswith("linux") and not _os.environ.get("DISPLAY"):
-    _os.environ.setdefault("MUJOCO_GL", "egl")
+# imported. Without a display: EGL (a GPU driver, or Mesa on a CPU) where libEGL loads, else
+# OSMesa where libOSMesa loads, else rendering is switched off so that mujoco still imports (its
+# EGL bindings fail at import on a machine without libEGL). MUJOCO_GL set by the user is respected.
+def _choose_gl() -> str | None:
+    if "MUJOCO_GL" in _os.environ or not _sys.platform.startswith("linux") or _os.environ.get("DISPLAY"):
+        return _os.environ.get("MUJOCO_GL")
+    import ctypes
+    import ctypes.util
+
+    choice = "disable"
+    for backend, lib in (("egl", "EGL"), ("osmesa", "OSMesa")):
+        path = ctypes.util.find_library(lib)
+        try:
+            if path:
+                ctypes.CDLL(path)
+                choice = backend
+                break
+        except OSError:
+            continue
+    _os.environ["MUJOCO_GL"] = choice
+    return choice
+
+
+_choose_gl()
 
 __version__ = "0.1.0"

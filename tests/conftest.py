@@ -4,10 +4,9 @@ same compiled evaluator: one robot, one gait, one horizon, one batch size (BATCH
 import os
 
 os.environ.setdefault("GAITJAX_CACHE", "off")
-# before any test module imports mujoco: offscreen rendering without a display needs EGL chosen
-# at mujoco's first import (gaitjax/__init__ does the same, but a test may import mujoco first)
-if not os.environ.get("DISPLAY"):
-    os.environ.setdefault("MUJOCO_GL", "egl")
+# before any test module imports mujoco: gaitjax chooses the offscreen OpenGL platform (EGL,
+# OSMesa or none) at import, and mujoco reads it at its first import
+import gaitjax  # noqa: E402,F401
 
 import numpy as np
 import pytest
