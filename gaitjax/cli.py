@@ -5,7 +5,7 @@
     gaitjax optimize SPEC.toml [-o OUT.h5] [--method cmaes|nelder-mead] [--max-evals N]
                   [--overwrite] [-v]
     gaitjax refine SPEC.toml [--from OPT.h5] [-o OUT.h5] [--steps 20] [--lr 0.02] [--seeds 8]
-    gaitjax diagram SPEC.toml --at period=0.33,lag=0.9pi [-o PNG] [--cycles 2]
+    gaitjax diagram SPEC.toml --at period=0.33,lag=0.9pi [-o PNG] [--cycles 2] [--torus]
     gaitjax render SPEC.toml --at period=0.33,lag=0.9pi [-o gait.mp4|gait.gif] [--fps 30]
     gaitjax plot OUT.h5 [-o PNG] [--metric cot] [--x NAME] [--y NAME] [--heatmap GRID.h5]
     gaitjax info OUT.h5
@@ -177,16 +177,19 @@ def cmd_refine(a) -> int:
 
 
 def cmd_diagram(a) -> int:
-    from gaitjax.viz import diagram_figure, parse_at, record
+    from gaitjax.viz import diagram_figure, parse_at, record, require_clock_gait, torus_figure
 
     spec = _load(a.spec)
     at = parse_at(a.at)
-    out = a.output or f"{spec.name}_footfalls.png"
+    if a.torus:
+        require_clock_gait(spec.gait)  # before any compile
+    out = a.output or f"{spec.name}_{'torus' if a.torus else 'footfalls'}.png"
     _quiet_jax_logs()
     rec = record(spec, at)
     from gaitjax.plot import save_png
 
-    print(save_png(diagram_figure(rec, cycles=a.cycles), out))
+    fig = torus_figure(rec, cycles=a.cycles) if a.torus else diagram_figure(rec, cycles=a.cycles)
+    print(save_png(fig, out))
     return 0
 
 
@@ -378,11 +381,15 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("-v", "--verbose", action="store_true", help="one line per step")
     s.set_defaults(func=cmd_refine)
 
-    s = sub.add_parser("diagram", help="footfall diagram of one gait of a spec (a recorded rollout)")
+    s = sub.add_parser("diagram", help="footfall diagram (or --torus phase portrait) of one gait of a"
+                                       " spec (a recorded rollout)")
     s.add_argument("spec")
     s.add_argument("--at", help="the point: NAME=VALUE,... (e.g. period=0.33,lag=0.9pi)")
-    s.add_argument("-o", "--output", help="PNG (default: <spec name>_footfalls.png)")
+    s.add_argument("-o", "--output", help="PNG (default: <spec name>_footfalls.png, or _torus.png)")
     s.add_argument("--cycles", type=float, default=2.0, help="gait cycles shown (the last ones)")
+    s.add_argument("--torus", action="store_true",
+                   help="the phase portrait on the torus instead (clock gaits: the clock s and the"
+                        " leg angles theta, as in the RHex seed's Figs. 2-3)")
     s.set_defaults(func=cmd_diagram)
 
     s = sub.add_parser("render", help="video of one gait of a spec (MuJoCo offscreen renderer)")
