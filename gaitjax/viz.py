@@ -435,6 +435,23 @@ def clock_trace(rec: Recording) -> ClockTrace:
         target_error=err)
 
 
+def last_cycles(rec: Recording, cycles: float = 2.0) -> np.ndarray:
+    """(T,) bool: the frames of the last ``cycles`` gait periods of ``rec`` (whole cycles, so
+    that averages over them are not biased by a part-cycle)."""
+    span = min(cycles * _period(rec), rec.t[-1] - rec.t[0])
+    return rec.t >= rec.t[-1] - span
+
+
+def phase_differences(tr: ClockTrace, sel=None) -> tuple[float, float]:
+    """The virtual legs' phase difference over the frames ``sel`` (default all): the circular
+    means of theta_2 - theta_1 and of s_2 - s_1 (rad, in (-pi, pi]). For a tripod walk the first
+    is near pi (the tripods half a cycle apart) and, on the template cycle, the second 0."""
+    sel = slice(None) if sel is None else sel
+    signed = lambda v: v - TWO_PI if v > math.pi + 1e-9 else v  # noqa: E731
+    return (signed(circular_mean(tr.theta[sel, 1] - tr.theta[sel, 0])),
+            signed(circular_mean(tr.s[sel, 1] - tr.s[sel, 0])))
+
+
 def _pi_label(v: float) -> str:
     q = int(round(2 * v / math.pi))  # quarter turns
     if q == 0:
@@ -474,7 +491,7 @@ def torus_figure(rec: Recording, cycles: float = 2.0, title: str | None = None,
     tr = trace if trace is not None else clock_trace(rec)
     period = _period(rec)
     span = min(cycles * period, rec.t[-1] - rec.t[0])
-    sel = tr.t >= tr.t[-1] - span
+    sel = last_cycles(rec, cycles)
     low_c = torus_window(tr.model_vertices, tr.A)
     low_g = torus_window(tr.gait_vertices)
     g1, g2 = (" ".join(g) for g in tr.groups)
@@ -523,11 +540,9 @@ def torus_figure(rec: Recording, cycles: float = 2.0, title: str | None = None,
     ax_t.set_xlabel("time [s]  (grey lines: one clock period apart)")
     ax_t.set_ylabel("virtual leg angle (0 = straight down)")
     if tr.A[0] == tr.A[1]:  # both virtual legs recirculate alike: a phase difference exists
-        d_th = circular_mean(tr.theta[sel, 1] - tr.theta[sel, 0])
-        d_s = circular_mean(tr.s[sel, 1] - tr.s[sel, 0])
-        signed = lambda v: v - TWO_PI if v > math.pi + 1e-9 else v  # noqa: E731
-        ax_t.set_title(f"leg angles: mean θ₂ − θ₁ = {signed(d_th) / math.pi:+.2f}π, "
-                       f"s₂ − s₁ = {signed(d_s) / math.pi:+.2f}π", fontsize=10)
+        d_th, d_s = phase_differences(tr, sel)
+        ax_t.set_title(f"leg angles: mean θ₂ − θ₁ = {d_th / math.pi:+.2f}π, "
+                       f"s₂ − s₁ = {d_s / math.pi:+.2f}π", fontsize=10)
     else:
         ax_t.set_title(f"leg angles: rotation vector {tr.A}, virtual leg 2 does not "
                        "recirculate", fontsize=10)

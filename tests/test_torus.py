@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from gaitjax.errors import UserError
-from gaitjax.viz import (Recording, circular_mean, clock_trace, split_at_wraps, torus_figure,
-                         torus_window, unwrap)
+from gaitjax.viz import (Recording, circular_mean, clock_trace, last_cycles, phase_differences,
+                         split_at_wraps, torus_figure, torus_window, unwrap)
 
 ROOT = Path(__file__).resolve().parents[1]
 DURATION, SETTLE = 2.0, 0.5
@@ -138,8 +138,10 @@ def walks(evaluator):
     return {name: (rec, clock_trace(rec)) for name, rec in recs.items()}
 
 
-def _late(tr, t0=1.0):
-    return tr.t >= t0  # after the start-up blend (0.5 s)
+def _late(rec):
+    sel = last_cycles(rec, 2.0)  # two whole cycles, after the start-up blend (0.5 s)
+    assert rec.t[sel][0] > rec.params["clock.ramp"]
+    return sel
 
 
 def test_replayed_clock_reproduces_the_recorded_targets(walks):
@@ -150,9 +152,11 @@ def test_replayed_clock_reproduces_the_recorded_targets(walks):
 
 def test_tripod_portrait_has_the_tripods_half_a_cycle_apart(walks):
     rec, tr = walks["feedforward"]
-    late = _late(tr)
-    d_theta = circular_mean(tr.theta[late, 1] - tr.theta[late, 0])
-    assert abs(d_theta - PI) < 0.15 * PI
+    late = _late(rec)
+    d_theta, d_s = phase_differences(tr, late)
+    assert abs(abs(d_theta) - PI) < 0.1 * PI and abs(d_s) < 1e-4
+    by_hand = circular_mean(tr.theta[late, 1] - tr.theta[late, 0])
+    assert abs(by_hand - PI) < 0.1 * PI
     # feedforward from the template cycle: the two clocks stay together on the diagonal
     assert np.abs(tr.s[:, 1] - tr.s[:, 0]).max() < 1e-4
     # both clocks wind forward at omega; the legs follow the commanded angles
@@ -166,13 +170,13 @@ def test_feedback_pulls_the_clock_toward_the_legs(walks):
     def circ(x):
         return (x + PI) % (2 * PI) - PI
 
-    def lag(tr):  # how far the clock is from the legs' phase in clock space, eq. (4)
-        return np.abs(circ(tr.s - tr.s_legs)[_late(tr)]).max()
+    def lag(rec, tr):  # how far the clock is from the legs' phase in clock space, eq. (4)
+        return np.abs(circ(tr.s - tr.s_legs)[_late(rec)]).max()
 
-    ff, fb = walks["feedforward"][1], walks["feedback"][1]
-    assert lag(fb) < 0.8 * lag(ff)
+    assert lag(*walks["feedback"]) < 0.8 * lag(*walks["feedforward"])
     # the clocks leave the template, following the legs' phase difference
-    late = _late(fb)
+    rec, fb = walks["feedback"]
+    late = _late(rec)
     ds = (fb.s[:, 1] - fb.s[:, 0])[late]
     dl = circ(fb.s_legs[:, 1] - fb.s_legs[:, 0])[late]
     assert np.ptp(ds) > 0.05 and np.corrcoef(ds, dl)[0, 1] > 0.8
