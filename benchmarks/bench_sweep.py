@@ -265,7 +265,25 @@ class Setup:
         from gaitjax import rollout as R
 
         self.jax, self.jnp, self.R = jax, jnp, R
-        self.ev = R.get_evaluator("minitaur", "ellipse", float(args.duration), float(args.settle))
+        if args.solver_iterations or args.ls_iterations:
+            # where the time goes: the same model with fewer constraint-solver iterations (the
+            # robot's MjModel is changed in place, before any Evaluator or C-engine copy is made)
+            from gaitjax.gaits import get_gait
+            from gaitjax.robots import get_robot
+
+            robot = get_robot("minitaur")
+            m = robot.mj_model
+            if args.solver_iterations:
+                m.opt.iterations = int(args.solver_iterations)
+            if args.ls_iterations:
+                m.opt.ls_iterations = int(args.ls_iterations)
+            self.ev = R.Evaluator(robot, get_gait("ellipse", robot), float(args.duration), float(args.settle))
+        else:
+            self.ev = R.get_evaluator("minitaur", "ellipse", float(args.duration), float(args.settle))
+        m = self.ev.robot.mj_model
+        self.solver = {"iterations": int(m.opt.iterations), "ls_iterations": int(m.opt.ls_iterations)}
+        self.bare_ctrl = args.bare_ctrl
+        self.replay_ctrl = None  # (n_steps, nu) recorded torques of one gaitjax rollout
         self.n_steps = self.ev.n_steps
         self.dtype = self.ev._d0.qpos.dtype
         self.seed = args.seed
@@ -306,6 +324,20 @@ class Setup:
         jax, ev = self.jax, self.ev
         mx, d0, qpos0, n = ev.mx, ev._d0, ev._qpos0, self.n_steps
 
+        if self.bare_ctrl == "replay" and self.replay_ctrl is not None:
+            # open loop: every rollout replays the torques one recorded gaitjax trot applied, so
+            # the bare scan meets much the same contacts as the closed-loop gait for a while
+            def bare(qvel0, ctrl_seq):
+                d = d0.replace(qpos=qpos0, qvel=qvel0)
+
+                def body(d, u):
+                    return mjx.step(mx, d.replace(ctrl=u)), None
+
+                d, _ = jax.lax.scan(body, d, ctrl_seq)
+                return d.qpos
+
+            return jax.jit(jax.vmap(bare, in_axes=(0, None)))
+
         def bare(qvel0, ctrl):
             d = d0.replace(qpos=qpos0, qvel=qvel0, ctrl=ctrl)
 
@@ -320,6 +352,8 @@ class Setup:
     def bare_inputs(self, B: int):
         jnp = self.jnp
         qvel = self.init_qvel(self.keys(B))
+        if self.bare_ctrl == "replay" and self.replay_ctrl is not None:
+            return (qvel, jnp.asarray(self.replay_ctrl, self.dtype))
         ctrl = jnp.broadcast_to(jnp.asarray(self.hold_ctrl, self.dtype), (B, self.ev.robot.nu))
         return (qvel, jnp.asarray(ctrl))
 
@@ -471,6 +505,9 @@ def record_torques(S: Setup, args, rec: Recorder, budget: Budget):
         r.update(summarize_gaitjax(metrics))
         S.hold_ctrl = torque.mean(axis=(0, 1)).astype(np.float32)
         S.hold_ctrl_source = "mean torque of the recorded gaitjax rollouts"
+        if S.bare_ctrl == "replay":
+            S.replay_ctrl = torque[0].astype(np.float32)
+            S.hold_ctrl_source = "open-loop replay of one recorded gaitjax trot's torques"
         r["bare_hold_ctrl"] = [round(float(v), 5) for v in S.hold_ctrl]
         qvel0 = np.asarray(S.init_qvel(keys), np.float64)
         rec.add(r)
@@ -610,6 +647,7 @@ def table(doc: dict) -> str:
             f"mujoco-mjx {h.get('mujoco-mjx', '?')}, numpy {h.get('numpy', '?')}, python {h.get('python', '?')}; "
             f"commit {h.get('git_commit', '?')}",
             f"horizon {h.get('duration_s', '?')} s = {h.get('n_steps', '?')} steps; trot period 0.33 s; "
+            f"solver {h.get('solver', '?')}; bare ctrl: {h.get('bare_ctrl', 'mean')}; "
             "steps/s = batch * steps / median; compile = trace+lower + XLA compile; "
             "peak dev mem is the process-wide peak so far"]
     foot = []
@@ -632,6 +670,12 @@ def parse_args(argv=None):
     p.add_argument("--max-timed-s", type=float, default=40.0,
                    help="stop repeating a JAX measurement once its timed runs add up to this (s)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--solver-iterations", type=int, default=0,
+                   help="override the model's constraint-solver iterations (0: the model's own)")
+    p.add_argument("--ls-iterations", type=int, default=0,
+                   help="override the model's line-search iterations (0: the model's own)")
+    p.add_argument("--bare-ctrl", choices=("replay", "mean"), default="replay",
+                   help="bare baseline's controls: open-loop replay of a recorded trot, or its mean torque held")
     p.add_argument("--nthread", type=int, default=16)
     p.add_argument("--cpu-batch", type=int, default=1024)
     p.add_argument("--n-record", type=int, default=8, help="recorded rollouts replayed by the C engine")
@@ -689,7 +733,7 @@ def main(argv=None) -> int:
     header.update(jax_info())
     log(f"JAX {header.get('jax_version')} on {header.get('device_kind')} ({header.get('jax_backend')})")
     S = Setup(args)
-    header.update(n_steps=S.n_steps, dt=S.ev.dt)
+    header.update(n_steps=S.n_steps, dt=S.ev.dt, solver=S.solver, bare_ctrl=args.bare_ctrl)
     rec._write()
     log(f"Evaluator ready: {S.n_steps} steps of {S.ev.dt:g} s; "
         + ("no deadline" if math.isinf(deadline) else f"{budget.left():.0f}s left"))
@@ -718,7 +762,9 @@ def main(argv=None) -> int:
             measure_jax("gaitjax", "gaitjax Evaluator (gait+servo+metrics)", B, S.gaitjax_fn, S.gaitjax_inputs,
                         args, rec, budget, st_g, S.n_steps, summarize_gaitjax)
         if "bare" in kinds:
-            measure_jax("bare", "bare MJX scan(mjx.step), fixed ctrl", B, bare_fn, S.bare_inputs,
+            bare_name = ("bare MJX scan(mjx.step), open-loop replay" if S.replay_ctrl is not None
+                         else "bare MJX scan(mjx.step), fixed ctrl")
+            measure_jax("bare", bare_name, B, bare_fn, S.bare_inputs,
                         args, rec, budget, st_b, S.n_steps, lambda q: summarize_qpos(q, fall_h),
                         extra_info=lambda: S.hold_ctrl_source)
 
