@@ -215,7 +215,8 @@ def diagram_figure(rec: Recording, cycles: float = 2.0, title: str | None = None
 TWO_PI = 2.0 * math.pi
 
 #: the clock gaits and their virtual-leg groupings (:data:`gaitjax.gaits.clock.GROUPINGS`)
-CLOCK_GAITS = {"clock": "tripod", "clock-climb": "hill-climbing", "clock-traverse": "hill-traversal"}
+CLOCK_GAITS = {"clock": "tripod", "clock-climb": "hill-climbing",
+               "clock-traverse": "hill-traversal"}
 
 
 def require_clock_gait(gait: str | None) -> str:
