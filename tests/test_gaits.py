@@ -90,3 +90,18 @@ def test_connected_regions_wrap_along_the_phase_axis():
     m[3, 2] = True
     assert len(connected_regions(m, wrap_y=True)) == 2
     assert len(connected_regions(m, wrap_y=False)) == 3
+
+
+
+def test_biped_selector_takes_plain_floats():
+    """Fig. 6's selector called from analysis code with Python floats gives what arrays give."""
+    import jax.numpy as jnp
+
+    from gaitjax.gaits.modules import FALL, MLIP, STATIC
+    from gaitjax.gaits.selector import select, sbg_params
+
+    p = {s.leaf: float(s.default_number) for s in sbg_params()}
+    cases = {(-0.017, -0.015): MLIP, (-0.032, -0.015): STATIC, (-0.045, 0.0): FALL}
+    for (z, H), expect in cases.items():
+        assert int(select(z, H, p)) == expect
+        assert int(select(jnp.float32(z), jnp.float32(H), p)) == expect

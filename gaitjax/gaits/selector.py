@@ -67,6 +67,7 @@ TRANSITIONS = {"alg1": 1.0, "alg2": 2.0}
 
 def select(z, H, p):
     """The gait selector of Fig. 6 on averaged sensor values; returns the module index (int32)."""
+    z, H = jnp.asarray(z), jnp.asarray(H)  # arrays: `~` of a Python bool is bitwise (~True == -2)
     in_gamma = (z >= p["gamma_min"]) & (z <= p["gamma_max"])
     in_alpha = (z >= p["alpha_min"]) & (z <= p["alpha_max"])
     in_beta = (H >= p["beta_min"]) & (H <= p["beta_max"])
