@@ -80,7 +80,8 @@ def _fake_results(tmp_spread):
     walls = {}
     for w in (75.0, 90.0):
         per = {}
-        for c, spread in zip(study.CONTROLLERS, tmp_spread):
+        flat = study.batch(cond, np.radians(w), 0.05, 1.0)
+        for ci, (c, spread) in enumerate(zip(study.CONTROLLERS, tmp_spread)):
             samples = {(b, leg, k): rng.normal(5.0, spread, 200) for b in range(4) for leg in range(6)
                        for k in range(N_PHASE)}
             ex = _extras_from_samples(samples)
@@ -88,7 +89,7 @@ def _fake_results(tmp_spread):
             met = {"distance": np.array([0.3, 0.4, -2.0, 0.35]), "fell": np.array([0, 0, 1, 0], np.int8),
                    "failed": np.array([0, 0, 1, 0], np.int8), "time_upright": np.array([8, 8, 1.5, 8.0])}
             per[c] = {"metrics": met, "extras": ex, "stats": profile_stats(ex),
-                      "params": study.batch(cond, np.radians(w), 0.05, 1.0)}
+                      "params": {k: v[4 * ci:4 * (ci + 1)] for k, v in flat.items()}}  # as run() keeps them
         walls[w] = per
     res = {"conditions": cond, "walls": walls}
     res["summary"] = study.summarize(res, 0.72)
@@ -112,10 +113,43 @@ def test_summary_h5_and_plot(tmp_path):
         assert g["metrics/fell"].shape == (4,)
         assert json.loads(f["wall_90deg"].attrs["summary"])["feedback"]["trials"] == 4
         assert f["phase_edges"].shape == (N_PHASE + 1,)
+    _check_opens_with_xarray(h5, res)
     png = tmp_path / "rise.png"
     study.plot(str(png), res)
     assert png.stat().st_size > 10_000
     assert "IQR feedback / feedforward" in study.report(res)
+
+
+def _check_opens_with_xarray(h5, res):
+    """Every group opens with plain xarray (netCDF dimension scales), labelled and with units."""
+    xr = pytest.importorskip("xarray")
+    pytest.importorskip("h5netcdf")
+
+    def open_(group=None):
+        return xr.open_dataset(h5, group=group, engine="h5netcdf")
+
+    with open_() as root:
+        assert root["phase_edges"].dims == ("phase_edges",) and root["phase_edges"].attrs["units"] == "turn"
+        assert json.loads(root.attrs["summary"])["75.0"]["feedback"]["trials"] == 4
+    with open_("conditions") as c:
+        assert c["friction"].dims == ("trial",) and list(c["trial"].values) == [0, 1, 2, 3]
+        assert c["grip_strength"].attrs["units"] == "N"
+    with open_("wall_75deg/feedback/profile") as p:
+        assert dict(p.sizes) == {"leg": 6, "phase": N_PHASE, "force": N_FORCE}
+        assert p["q3"].dims == ("leg", "phase") and p["hist"].dims == ("leg", "phase", "force")
+        assert list(p["leg"].values) == [1, 2, 3, 4, 5, 6] and p["mean"].attrs["units"] == "N"
+        assert np.allclose(p["phase"].values, (np.arange(N_PHASE) + 0.5) / N_PHASE)
+        assert p["force"].attrs["units"] == "N" and p["force"].values[1] - p["force"].values[0] == FORCE_BIN
+        mean = res["walls"][75.0]["feedback"]["stats"]["mean"]
+        assert np.allclose(p["mean"].sel(leg=3).values, mean[2])
+    with open_("wall_90deg/feedforward/metrics") as m:
+        assert m["fell"].dims == ("trial",) and m.sizes["trial"] == 4
+        assert m["distance"].attrs["units"] == "m" and m["time_upright"].attrs["units"] == "s"
+    with open_("wall_90deg/feedforward/trials") as t:
+        assert t["rho"].dims == ("trial", "leg") and t["rho"].shape == (4, 6) and t["n_tears"].dims == ("trial",)
+    with open_("wall_90deg/feedback/params") as q:
+        assert q["offsets.r"].dims == ("trial",) and np.all(q["offsets.r"].values == 0.05)
+        assert q["rise.grip"].attrs["units"] == "N"
 
 
 def test_bad_input_is_one_line(capsys):

@@ -147,43 +147,134 @@ def summarize(results, duty: float) -> dict:
     return out
 
 
-def write_h5(path: str, results) -> None:
+#: what each profile statistic is (all per leg and leg-phase bin, pooled over a controller's trials)
+_STAT_DOC = {
+    "mean": "mean traction", "std": "standard deviation of traction", "q1": "first quartile of traction",
+    "median": "median traction", "q3": "third quartile of traction",
+    "lower": "lower Tukey bound of traction (the least datum within 1.5 IQR of q1, to a force bin)",
+    "upper": "upper Tukey bound of traction (the greatest datum within 1.5 IQR of q3, to a force bin)",
+    "min": "least traction", "max": "greatest traction", "count": "control ticks in the bin",
+}
+_TRIAL_DOC = "randomised trial: trial i of each controller climbs the same surface (conditions/)"
+
+
+def _h5_scale(g, name: str, values, **attrs):
+    """A 1-D coordinate ``name`` in group ``g``, made an HDF5 dimension scale: a netCDF dimension
+    and its coordinate variable. Strings are stored as variable-length UTF-8."""
     import h5py
 
-    from gaitjax.studies.climbing import FORCE_BIN, FORCE_RANGE, N_PHASE
+    v = np.asarray(values)
+    if v.dtype.kind in "USO":
+        d = g.create_dataset(name, data=np.array([str(x) for x in v.tolist()], dtype=object),
+                             dtype=h5py.string_dtype("utf-8"))
+    else:
+        d = g.create_dataset(name, data=v)
+    d.make_scale(name)
+    for k, a in attrs.items():
+        if a is not None:
+            d.attrs[k] = a
+    return d
+
+
+def _h5_var(g, name: str, data, dims, compression=None, **attrs):
+    """A dataset ``name`` in group ``g`` with its dimensions attached to the scales ``dims``."""
+    d = g.create_dataset(name, data=data, compression=compression)
+    if d.shape != tuple(s.shape[0] for s in dims):
+        raise ValueError(f"{g.name}/{name}: shape {d.shape} does not match its dimensions "
+                         f"{[s.name for s in dims]}")
+    for i, s in enumerate(dims):
+        d.dims[i].attach_scale(s)
+    for k, a in attrs.items():
+        if a is not None:
+            d.attrs[k] = a
+    return d
+
+
+def write_h5(path: str, results) -> None:
+    """Write the study's results as netCDF-4-compatible HDF5.
+
+    Every group that holds arrays carries its own dimension scales, so each opens with
+    ``xr.open_dataset(path, group=NAME, engine="h5netcdf")``: the root (``phase_edges``),
+    ``conditions`` (``trial``), and per wall and controller ``wall_<w>deg/<controller>/``
+    ``profile`` (``leg`` 1-6, ``phase`` bin centres in turns, ``force`` bin centres in N for
+    ``hist``), ``metrics`` and ``params`` (``trial``), ``trials`` (``trial``, ``leg``)."""
+    import h5py
+
+    from gaitjax.registry import REGISTRY
+    from gaitjax.rollout import metrics_for
+    from gaitjax.studies.climbing import FORCE_BIN, FORCE_RANGE, N_PHASE, force_edges
+
+    metric_specs = {m.name: m for m in metrics_for("rise")}
+    param_set = REGISTRY.param_set("rise", "offsets")
+    f_edges = force_edges()
+    edges = np.linspace(0.0, 1.0, N_PHASE + 1)
+    phase_attrs = dict(units="turn", long_name="leg phase psi_i = phi - rho_i, centre of a bin of "
+                                              f"{1.0 / N_PHASE:g} turn (0 = start of stance)")
+    leg_attrs = dict(long_name="leg number (1 to 6)")
+
+    def trial_scale(g, n):
+        return _h5_scale(g, "trial", np.arange(n, dtype=np.int64), long_name=_TRIAL_DOC)
 
     with h5py.File(path, "w") as f:
         f.attrs["description"] = ("RiSE feedforward pentapod vs feedback behaviour: traction force profiles by "
                                   "leg phase (Figs. 8-9), climb progress and falls, randomised trials")
         f.attrs["settings"] = json.dumps(results["settings"])
         f.attrs["summary"] = json.dumps({str(k): v for k, v in results["summary"].items()})
-        edges = np.linspace(0.0, 1.0, N_PHASE + 1)
-        d = f.create_dataset("phase_edges", data=edges)
-        d.attrs["units"] = "turn"
-        d.attrs["description"] = "leg phase psi_i = phi - rho_i bin edges (0 = start of stance)"
+        _h5_scale(f, "phase_edges", edges, units="turn",
+                  description="leg phase psi_i = phi - rho_i bin edges (0 = start of stance)")
         f.attrs["force_hist_range_N"] = FORCE_RANGE
         f.attrs["force_hist_bin_N"] = FORCE_BIN
-        for k, v in results["conditions"].items():
-            f.create_dataset(f"conditions/{k}", data=v)
+        cg = f.create_group("conditions")
+        cond = results["conditions"]
+        tc = trial_scale(cg, len(next(iter(cond.values()))))
+        cond_attrs = {"friction": dict(units="1", description="friction coefficient of the surface"),
+                      "grip_strength": dict(units="N", description="load limit of a gripping foot (rise.load_limit)")}
+        for k, v in cond.items():
+            _h5_var(cg, k, v, (tc,), **cond_attrs.get(k, {}))
         for w, per in results["walls"].items():
             g = f.create_group(f"wall_{w:g}deg")
             g.attrs["wall_angle_deg"] = w
             g.attrs["summary"] = json.dumps(results["summary"][w])
             for name, r in per.items():
                 h = g.create_group(name)
+                n = len(next(iter(r["metrics"].values())))
+                # profile statistics (leg, phase) and the pooled histogram (leg, phase, force)
+                p = h.create_group("profile")
+                leg = _h5_scale(p, "leg", np.arange(1, 7, dtype=np.int64), **leg_attrs)
+                ph = _h5_scale(p, "phase", 0.5 * (edges[:-1] + edges[1:]), **phase_attrs)
+                fo = _h5_scale(p, "force", 0.5 * (f_edges[:-1] + f_edges[1:]), units="N",
+                               long_name=f"traction, centre of a histogram bin of {FORCE_BIN:g} N")
                 for k, v in r["stats"].items():
-                    ds = h.create_dataset(f"profile/{k}", data=np.asarray(v, np.float64))
-                    ds.attrs["units"] = "ticks" if k == "count" else "N"
-                    ds.attrs["dims"] = "leg (1..6), phase bin (0.1 each)"
+                    _h5_var(p, k, np.asarray(v, np.float64), (leg, ph), units="ticks" if k == "count" else "N",
+                            description=_STAT_DOC.get(k, k) + " per leg and leg-phase bin over the metrics "
+                            "window, pooled over the trials")
+                _h5_var(p, "hist", r["extras"]["hist"].sum(axis=0), (leg, ph, fo), compression="gzip",
+                        units="ticks", description="histogram of traction per leg and leg-phase bin, "
+                        "pooled over the trials (force_hist_range_N, force_hist_bin_N)")
+                # per-trial metrics, final state and parameters
+                m = h.create_group("metrics")
+                tm = trial_scale(m, n)
                 for k, v in r["metrics"].items():
-                    h.create_dataset(f"metrics/{k}", data=v)
+                    spec = metric_specs.get(k)
+                    _h5_var(m, k, v, (tm,), units=spec.unit if spec else None,
+                            description=spec.doc if spec else None)
+                t = h.create_group("trials")
+                tt = trial_scale(t, n)
+                tl = _h5_scale(t, "leg", np.arange(1, 7, dtype=np.int64), **leg_attrs)
+                trial_attrs = {
+                    "n_tears": ((tt,), dict(units="1", description="feet torn out over the trial")),
+                    "grip_time": ((tt, tl), dict(units="s", description="time each foot gripped in the window")),
+                    "rho": ((tt, tl), dict(units="turn", description="stance phase offsets rho_i at the end")),
+                }
                 for k in ("n_tears", "grip_time", "rho"):
-                    h.create_dataset(f"trials/{k}", data=r["extras"][k])
-                ds = h.create_dataset("profile/hist", data=r["extras"]["hist"].sum(axis=0), compression="gzip")
-                ds.attrs["units"] = "ticks"
-                ds.attrs["dims"] = "leg, phase bin, force bin (force_hist_range_N, force_hist_bin_N)"
+                    dims, attrs = trial_attrs[k]
+                    _h5_var(t, k, r["extras"][k], dims, **attrs)
+                q = h.create_group("params")
+                tq = trial_scale(q, n)
                 for k, v in r["params"].items():
-                    h.create_dataset(f"params/{k}", data=v)
+                    spec = param_set[k] if k in param_set else None
+                    _h5_var(q, k, v, (tq,), units=spec.unit if spec else None,
+                            description=spec.doc if spec else None)
 
 
 def plot(path: str, results) -> None:
