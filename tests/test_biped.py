@@ -237,3 +237,60 @@ def test_supplemented_power_is_the_rate_of_mechanical_energy():
     assert float(sag) == pytest.approx(0.0, abs=1e-5)  # nothing rotates down about Y
     assert float(lat) == pytest.approx(0.05, rel=1e-5)
     assert math.isfinite(float(tot))
+
+
+# ---- the study's results file (netCDF-4 through h5py, opened with xarray; no physics) -------------
+def test_study_file_opens_with_xarray(biped, tmp_path):
+    h5py = pytest.importorskip("h5py")
+    xr = pytest.importorskip("xarray")
+    pytest.importorskip("h5netcdf")
+    from gaitjax.studies import biped as study
+    from gaitjax.studies.biped_rollout import BipedEvaluator
+
+    trials, T = 2, 7
+    rows, labels = study.table1_rows(trials, 0)
+    n = len(rows)
+    res = {m.name: (np.arange(n) % 2).astype(np.int8) if m.kind == "flag" else np.linspace(0, 1, n, dtype=np.float32)
+           for m in BipedEvaluator.METRICS}
+    names = sorted({k for r in rows for k in r})
+    res["params"] = {k: np.array([r.get(k, 0.0) for r in rows], np.float32) for k in names}
+    summary = study.summarise(res, labels, ["walk_speed"])
+    shapes = {"qpos": (19,), "torque": (12,), "q_des": (12,), "zmp": (2,), "zmp_dev": (2,), "angmom": (), "fz": (2,),
+              "gait": (), "step": (), "selected": (), "avg": (2,), "com_ref": (3,), "com": (3,), "feet": (2, 3),
+              "slope": ()}
+    tr = {k: np.random.default_rng(0).normal(size=(2, T, *s)) for k, s in shapes.items()}
+    tr["selected"] = tr["selected"] > 0
+    out = {"success": np.array([1, 0], np.int8), "transitions": np.array([2.0, 3.0], np.float32)}
+    path = tmp_path / "biped.h5"
+    for _ in range(2):  # a second run rewrites the groups in place
+        with h5py.File(path, "a") as h5:
+            study.write_group(h5, "table1", res, labels, summary, label_names=("gait", "terrain"))
+            study.write_traces(h5, 0.01 * np.arange(1, T + 1), out, tr, qpos=study.qpos_names(biped.mj_model),
+                               joints=biped.actuator_joints, thresholds={"alpha_min": -0.012})
+    with xr.open_dataset(path, group="table1", engine="h5netcdf") as t1:
+        assert dict(t1.sizes) == {"row": n} and t1["walk_speed"].dims == ("row",)
+        assert {"label", "gait", "terrain", "trial"} <= set(t1.coords)
+        assert t1["label"].values[0] == "static/even" and t1["walk_speed"].attrs["units"] == "m/s"
+        cube = t1.set_index(row=["gait", "terrain", "trial"]).unstack("row")
+        assert cube["success"].shape == (3, 3, trials)
+        np.testing.assert_array_equal(t1["success"].values, res["success"])
+    with xr.open_dataset(path, group="table1/params", engine="h5netcdf") as p:
+        assert p["sbg.mode"].dims == ("row",) and p.sizes["row"] == n
+    with xr.open_dataset(path, group="traces", engine="h5netcdf") as w:
+        assert list(w["course"].values) == ["I", "II"] and w["time"].attrs["units"] == "s"
+        assert w["feet"].dims == ("course", "time", "sole", "xyz") and w["feet"].shape == (2, T, 2, 3)
+        assert w["torque"].dims == ("course", "time", "joint") and w["joint"].values[0] == "R_hip_yaw"
+        assert w["qpos"].sel(qpos_entry="root_z").shape == (2, T)
+        assert w["zmp_dev"].sel(xy="x").attrs["units"] == "m" and w["angmom"].dims == ("course", "time")
+        assert w["selected"].dtype == bool and list(w.attrs["success"]) == [1, 0]
+        np.testing.assert_allclose(w["avg"].sel(selector_input="H").values, tr["avg"][..., 1])
+
+
+@pytest.mark.parametrize("args", [["--duration", "0.2"], ["--duration", "nan"], ["--trials", "0"],
+                                  ["--seed", "-1"], ["-o", "/nonexistent/dir/biped.h5"]])
+def test_study_bad_input_is_one_line(args, capsys):
+    from gaitjax.studies import biped as study
+
+    assert study.main(["-o", "biped.h5", *args]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("gaitjax: ")

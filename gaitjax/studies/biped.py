@@ -16,16 +16,28 @@ Every experiment is rows of one compiled :class:`~gaitjax.studies.biped_rollout.
   angular momentum and the ZMP over time, raw and averaged over 80 ms, with the thresholds.
 
 A trial's randomness: the initial base velocity (the rollout key), the torso mass (+-10 %) and
-the sole friction (0.7 to 1.0), drawn from the seed. Results go to one HDF5 file (a group per
-experiment, a dataset per metric, the rows' parameters beside them) and PNG figures.
+the sole friction (0.7 to 1.0), drawn from the seed. Results go to one HDF5 file and PNG figures.
+The file is netCDF-4 (HDF5 dimension scales), so each group opens with
+``xr.open_dataset(path, group=NAME, engine="h5netcdf")``:
 
-Run: ``python -m gaitjax.studies.biped -o biped.h5 --png biped`` (``--trials``, ``--only``).
+- ``table1``, ``courses``: a dataset per metric over ``row`` (one rollout each), with the
+  coordinates ``label`` ("gait/terrain" or "course/mode"), ``gait`` and ``terrain`` or
+  ``course`` and ``mode``, and ``trial`` (within its condition); the summary in attribute
+  ``summary`` (JSON); ``<group>/params``: the rows' parameters over ``row``;
+- ``traces``: the recorded walks over (``course``, ``time``, ...), the walks' metrics per course
+  and the selector's thresholds in attributes (see :func:`write_traces`).
+
+Run: ``python -m gaitjax.studies.biped -o biped.h5 --png biped`` (``--trials``, ``--duration``,
+``--only``); ``--only traces --duration 8`` records the two selector walks alone, in a minute on
+a CPU.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
+import sys
 import time
 
 import numpy as np
@@ -34,6 +46,7 @@ from gaitjax.errors import UserError
 
 CHUNK = 60  #: rollouts per batched evaluation (CPU MJX batches stay <= 64)
 DURATION = 22.0  #: s per rollout: 10 static steps (2 s each) after the start, and the stop
+SETTLE = 0.5  #: s: start of the usual metrics' window
 SLOPE = math.radians(5.0)
 X_SWITCH = 0.22  #: m: the torso reaches it after about five steps of 0.05 m
 GAITS = {"static": 0.0, "mpg": 1.0, "mlip": 2.0}
@@ -54,7 +67,7 @@ PAPER_TABLE3 = {"static": (16, 20.0, 19.4, 0.0250, 0.0258), "mpg": (7, 7.00, 19.
 def evaluator(duration: float = DURATION):
     from gaitjax.rollout import get_evaluator
 
-    return get_evaluator("biped", "sbg", float(duration), 0.5)
+    return get_evaluator("biped", "sbg", float(duration), SETTLE)
 
 
 def randomise(n: int, seed: int) -> dict[str, np.ndarray]:
@@ -135,21 +148,138 @@ def summarise(res, labels, keys):
     return out
 
 
-def write_group(h5, name, res, labels, summary):
+def write_group(h5, name, res, labels, summary, label_names=None, attrs=None):
+    """Write one experiment's rows to group ``name`` of an open h5py file (replacing what it held),
+    as netCDF-4: every dataset over the dimension ``row`` (one rollout each), with the rows'
+    condition (``label``, ``"/".join`` of the label tuple, and one coordinate per ``label_names``
+    entry) and ``trial`` (the trial's index within its condition) as coordinates, metric units and
+    descriptions; the rows' parameters in the subgroup ``params`` (its own ``row``)."""
+    import json
+
+    from gaitjax.registry import REGISTRY
+    from gaitjax.studies.biped_rollout import BipedEvaluator
+    from gaitjax.studies.rise import _h5_scale, _h5_var
+
     g = h5.require_group(name)
     for k in list(g):
         del g[k]
+    n = len(labels)
+    specs = {m.name: m for m in BipedEvaluator.METRICS}
+    param_set = REGISTRY.param_set("biped", "sbg")
+    row_doc = "rollout: one randomised trial of one condition"
+    row = _h5_scale(g, "row", np.arange(n, dtype=np.int64), long_name=row_doc)
+    lab = ["/".join(x) for x in labels]
+    names = list(label_names or ())
+    _h5_var(g, "label", np.array(lab, dtype=object), (row,),
+            long_name="condition of the row" + (f" ({'/'.join(names)})" if names else ""))
+    for i, ln in enumerate(names):
+        _h5_var(g, ln, np.array([x[i] for x in labels], dtype=object), (row,), long_name=ln)
+    seen: dict[str, int] = {}
+    trial = np.zeros(n, np.int64)
+    for i, x in enumerate(lab):
+        trial[i] = seen[x] = seen.get(x, -1) + 1
+    _h5_var(g, "trial", trial, (row,), long_name="index of the randomised trial within its condition")
+    coords = " ".join(["label", *names, "trial"])
     for k, v in res.items():
         if k == "params":
             p = g.create_group("params")
+            prow = _h5_scale(p, "row", np.arange(n, dtype=np.int64), long_name=row_doc)
             for pn, pv in v.items():
-                p.create_dataset(pn, data=pv)
+                spec = param_set[pn] if pn in param_set else None
+                _h5_var(p, pn, pv, (prow,), units=spec.unit if spec else None,
+                        description=spec.doc if spec else None)
         else:
-            g.create_dataset(k, data=v)
-    g.create_dataset("label", data=np.array(["/".join(x) for x in labels], dtype="S"))
-    import json
-
+            spec = specs.get(k)
+            _h5_var(g, k, v, (row,), units=spec.unit if spec else None,
+                    description=spec.doc if spec else None, coordinates=coords)
     g.attrs["summary"] = json.dumps(summary)
+    for k, v in (attrs or {}).items():
+        g.attrs[k] = v
+
+
+#: the recorded traces (course, time, ...): the dimensions after time, units and what each is
+TRACE_LAYOUT = {
+    "qpos": (("qpos_entry",), None, "generalised coordinates: torso position (m) and orientation "
+             "(quaternion), joint angles (rad)"),
+    "torque": (("joint",), "N m", "motor torques"),
+    "q_des": (("joint",), "rad", "joint targets of the gait"),
+    "zmp": (("xy",), "m", "ZMP in the world from the sole sensors, (B6)"),
+    "zmp_dev": (("xy",), "m", "ZMP offset from the loaded soles' centre, (B7); x is the selector's z"),
+    "angmom": ((), "kg m^2/s", "angular momentum H about the CoM (sagittal), (B8)"),
+    "fz": (("sole",), "N", "normal force on each sole from its sensor"),
+    "gait": ((), None, None),  # description from gaitjax.gaits.modules.NAMES
+    "step": ((), "1", "steps completed"),
+    "selected": ((), None, "a selection was made at this tick (every two steps)"),
+    "avg": (("selector_input",), None, "80 ms averages of the selector's inputs at the last selection: "
+            "ZMP offset z (m) and angular momentum H (kg m^2/s)"),
+    "com_ref": (("xyz",), "m", "CoM reference of the gait"),
+    "com": (("xyz",), "m", "CoM of the robot"),
+    "feet": (("sole", "xyz"), "m", "sole centres in the world"),
+    "slope": ((), "rad", "slope of the ground under the torso"),
+}
+
+
+def qpos_names(mj_model) -> list[str]:
+    """A name for each entry of qpos: ``<joint>`` for a hinge or slide, ``<joint>_x`` ... ``_qz``
+    for a free joint, ``<joint>_qw`` ... ``_qz`` for a ball."""
+    import mujoco
+
+    out = []
+    for j in range(mj_model.njnt):
+        nm, typ = mj_model.joint(j).name or f"joint{j}", mj_model.jnt_type[j]
+        if typ == mujoco.mjtJoint.mjJNT_FREE:
+            out += [f"{nm}_{c}" for c in ("x", "y", "z", "qw", "qx", "qy", "qz")]
+        elif typ == mujoco.mjtJoint.mjJNT_BALL:
+            out += [f"{nm}_{c}" for c in ("qw", "qx", "qy", "qz")]
+        else:
+            out.append(nm)
+    return out
+
+
+def write_traces(h5, t, out, tr, qpos=None, joints=None, thresholds=None, attrs=None):
+    """Write the recorded walks of :func:`traces` to group ``traces`` (replacing what it held), as
+    netCDF-4: each trace over (``course``, ``time``, ...) with the dimensions of
+    :data:`TRACE_LAYOUT` (``joint`` and ``qpos_entry`` named from ``joints`` / ``qpos`` where
+    given, ``xy``, ``xyz``, ``sole`` R/L, ``selector_input`` z/H); the walks' metrics per course
+    and the selector's ``thresholds`` in attributes."""
+    from gaitjax.gaits.modules import NAMES
+    from gaitjax.studies.rise import _h5_scale, _h5_var
+
+    g = h5.require_group("traces")
+    for k in list(g):
+        del g[k]
+    n_course = len(next(iter(tr.values()))) if tr else len(COURSES)
+    time_ = _h5_scale(g, "time", np.asarray(t), units="s", long_name="time at the end of the control tick")
+    course = _h5_scale(g, "course", np.array(list(COURSES)[:n_course], dtype=object),
+                       long_name="course of section 6.1: I, a 5-degree slope then yielding ground; "
+                                 "II, even ground then the slope")
+    labels = {"qpos_entry": qpos, "joint": joints, "xy": ["x", "y"], "xyz": ["x", "y", "z"],
+              "sole": ["R", "L"], "selector_input": ["z", "H"]}
+    scales = {}
+
+    def scale(dim, size):
+        if dim in scales and scales[dim].shape[0] != size:
+            dim = f"{dim}_{size}"
+        if dim not in scales:
+            lab = labels.get(dim)
+            vals = np.array(list(lab), dtype=object) if lab is not None and len(lab) == size else np.arange(size)
+            scales[dim] = _h5_scale(g, dim, vals)
+        return scales[dim]
+
+    gait_doc = "module walking: " + ", ".join(f"{k} {v}" for k, v in NAMES.items())
+    for k, v in tr.items():
+        v = np.asarray(v)
+        extra, units, doc = TRACE_LAYOUT.get(k, ((), None, None))
+        if len(extra) != v.ndim - 2:
+            extra = tuple(f"{k}_{i}" for i in range(v.ndim - 2))
+        dims = (course, time_, *(scale(d, n) for d, n in zip(extra, v.shape[2:])))
+        _h5_var(g, k, v, dims, units=units, description=gait_doc if k == "gait" else doc)
+    for k, v in out.items():
+        g.attrs[k] = np.asarray(v).tolist()
+    for k, v in (thresholds or {}).items():
+        g.attrs[k] = float(v)
+    for k, v in (attrs or {}).items():
+        g.attrs[k] = v
 
 
 def traces(ev, seed: int):
@@ -238,34 +368,63 @@ def plot_tables(s1, s3, png):
     plt.close(fig)
 
 
-def main(argv=None):
+def check_args(a) -> None:
+    """Validate the command's options (raises UserError, before anything is compiled)."""
+    if a.trials < 1:
+        raise UserError(f"--trials must be at least 1, got {a.trials}")
+    if a.seed < 0:
+        raise UserError(f"--seed must be non-negative, got {a.seed}")
+    if not (math.isfinite(a.duration) and a.duration > SETTLE):
+        raise UserError(f"--duration must be a number of seconds above {SETTLE:g} (the settle time), "
+                        f"got {a.duration:g}")
+    folder = os.path.dirname(os.path.abspath(a.out))
+    if not os.path.isdir(folder):
+        raise UserError(f"{a.out}: no such directory {folder}")
+
+
+def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m gaitjax.studies.biped", description=__doc__.split("\n")[0])
     ap.add_argument("-o", "--out", required=True, help="HDF5 results file")
     ap.add_argument("--png", default=None, help="prefix of the PNG figures")
-    ap.add_argument("--trials", type=int, default=20)
+    ap.add_argument("--trials", type=int, default=20, help="randomised trials per condition")
+    ap.add_argument("--duration", type=float, default=DURATION,
+                    help=f"simulated seconds per rollout (default {DURATION:g}: ten static steps fit; in a "
+                         "shorter rollout a walk that has not done its steps is not a success)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--only", choices=("table1", "courses", "traces"), action="append")
     a = ap.parse_args(argv)
-    if a.trials < 1:
-        raise SystemExit("--trials must be at least 1")
+    try:
+        check_args(a)
+        _run(a)
+    except UserError as e:
+        print(f"gaitjax: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def _run(a) -> None:
     import json
 
     import h5py
 
     only = set(a.only or ("table1", "courses", "traces"))
-    ev = evaluator()
     keys1 = ["walk_speed", "walk_time", "e_step", "e_sup_sag", "e_sup_lat", "e_sup", "efficiency"]
+    run_attrs = {"duration": a.duration, "trials": a.trials, "seed": a.seed}
     s1 = s3 = None
-    with h5py.File(a.out, "a") as h5:
-        h5.attrs["duration"] = DURATION
-        h5.attrs["trials"] = a.trials
-        h5.attrs["seed"] = a.seed
+    try:
+        h5 = h5py.File(a.out, "a")
+    except OSError as e:
+        raise UserError(f"{a.out}: cannot open for writing ({' '.join(str(e).split())})") from None
+    with h5:
+        ev = evaluator(a.duration)
+        for k, v in run_attrs.items():
+            h5.attrs[k] = v
         if "table1" in only:
             print("Table 1", flush=True)
             rows, labels = table1_rows(a.trials, a.seed)
             res = run_rows(ev, rows, a.seed)
             s1 = summarise(res, labels, keys1)
-            write_group(h5, "table1", res, labels, s1)
+            write_group(h5, "table1", res, labels, s1, label_names=("gait", "terrain"), attrs=run_attrs)
             for k, v in s1.items():
                 print(f"  {k:16s} {json.dumps({kk: round(vv, 4) if isinstance(vv, float) else vv for kk, vv in v.items()})}")
         if "courses" in only:
@@ -273,27 +432,21 @@ def main(argv=None):
             rows, labels = course_rows(a.trials, a.seed)
             res = run_rows(ev, rows, a.seed + 1000)
             s3 = summarise(res, labels, keys1 + ["steps_static", "steps_mpg", "steps_mlip", "transitions"])
-            write_group(h5, "courses", res, labels, s3)
+            write_group(h5, "courses", res, labels, s3, label_names=("course", "mode"), attrs=run_attrs)
             for k, v in s3.items():
                 print(f"  {k:16s} {json.dumps({kk: round(vv, 4) if isinstance(vv, float) else vv for kk, vv in v.items()})}")
         if "traces" in only:
             print("Traces (Figs. 7-8)", flush=True)
             t, out, tr = traces(ev, a.seed)
-            g = h5.require_group("traces")
-            for k in list(g):
-                del g[k]
-            g.create_dataset("time", data=t)
-            for k, v in tr.items():
-                g.create_dataset(k, data=v)
-            for k, v in out.items():
-                g.attrs[k] = np.asarray(v).tolist()
+            p = {k: ev.param_set[f"sbg.{k}"].default_number for k in
+                 ("alpha_min", "alpha_max", "beta_min", "beta_max", "gamma_min", "gamma_max")}
+            write_traces(h5, t, out, tr, qpos=qpos_names(ev.robot.mj_model), joints=ev.robot.actuator_joints,
+                         thresholds=p, attrs={"duration": a.duration, "seed": a.seed})
             if a.png:
-                p = {k: ev.param_set[f"sbg.{k}"].default_number for k in
-                     ("alpha_min", "alpha_max", "beta_min", "beta_max", "gamma_min", "gamma_max")}
                 plot_traces(t, out, tr, p, a.png)
     if a.png and s1 is not None and s3 is not None:
         plot_tables(s1, s3, a.png)
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -158,35 +158,43 @@ _STAT_DOC = {
 _TRIAL_DOC = "randomised trial: trial i of each controller climbs the same surface (conditions/)"
 
 
-def _h5_scale(g, name: str, values, **attrs):
-    """A 1-D coordinate ``name`` in group ``g``, made an HDF5 dimension scale: a netCDF dimension
-    and its coordinate variable. Strings are stored as variable-length UTF-8."""
+def _h5_dataset(g, name: str, values, compression=None):
+    """A dataset of ``values``; strings as variable-length UTF-8."""
     import h5py
 
     v = np.asarray(values)
     if v.dtype.kind in "USO":
-        d = g.create_dataset(name, data=np.array([str(x) for x in v.tolist()], dtype=object),
-                             dtype=h5py.string_dtype("utf-8"))
-    else:
-        d = g.create_dataset(name, data=v)
-    d.make_scale(name)
+        text = np.array([x.decode() if isinstance(x, bytes) else str(x) for x in v.ravel().tolist()],
+                        dtype=object).reshape(v.shape)
+        return g.create_dataset(name, data=text, dtype=h5py.string_dtype("utf-8"), compression=compression)
+    return g.create_dataset(name, data=v, compression=compression)
+
+
+def _set_attrs(d, attrs) -> None:
     for k, a in attrs.items():
         if a is not None:
             d.attrs[k] = a
+
+
+def _h5_scale(g, name: str, values, **attrs):
+    """A 1-D coordinate ``name`` in group ``g``, made an HDF5 dimension scale: a netCDF dimension
+    and its coordinate variable (xarray's index of that dimension)."""
+    d = _h5_dataset(g, name, values)
+    d.make_scale(name)
+    _set_attrs(d, attrs)
     return d
 
 
 def _h5_var(g, name: str, data, dims, compression=None, **attrs):
-    """A dataset ``name`` in group ``g`` with its dimensions attached to the scales ``dims``."""
-    d = g.create_dataset(name, data=data, compression=compression)
+    """A dataset ``name`` in group ``g`` with its dimensions attached to the scales ``dims``
+    (attributes whose value is None are left out)."""
+    d = _h5_dataset(g, name, data, compression)
     if d.shape != tuple(s.shape[0] for s in dims):
         raise ValueError(f"{g.name}/{name}: shape {d.shape} does not match its dimensions "
                          f"{[s.name for s in dims]}")
     for i, s in enumerate(dims):
         d.dims[i].attach_scale(s)
-    for k, a in attrs.items():
-        if a is not None:
-            d.attrs[k] = a
+    _set_attrs(d, attrs)
     return d
 
 
