@@ -21,6 +21,9 @@ rollouts that have not fallen. The inter-quartile range is compared over the sta
 
 Writes an HDF5 file (one group per wall angle and controller: the profile statistics (6, 10),
 the per-trial conditions and metrics, and a summary in attributes) and a PNG like Figs. 8-9.
+The file is netCDF-4 (HDF5 dimension scales, see :func:`write_h5`): each group opens with
+``xr.open_dataset(path, group="wall_75deg/feedback/profile", engine="h5netcdf")``, dimensions
+``leg``, ``phase``, ``force``, ``trial``.
 """
 
 from __future__ import annotations
