@@ -120,3 +120,15 @@ def test_a_one_device_sweep_resumes_on_four(runs):
         a, b = mixed[m].reshape(-1), one[m].reshape(-1)
         np.testing.assert_array_equal(a[:BATCH], b[:BATCH], err_msg=m)  # kept as computed
         np.testing.assert_array_equal(a[BATCH:], fresh[m].reshape(-1)[BATCH:], err_msg=m)
+
+
+def test_cpu_cap_is_the_hosts_split_over_its_devices():
+    """Forced host devices share one thread pool: 2 x 64 worlds deadlock as 128 do, so the CPU
+    chunk cap is split over the local devices; accelerators keep theirs per device."""
+    from gaitjax.sweep import memory
+
+    one = memory.cap_per_device("cpu", 1)
+    assert memory.cap_per_device("cpu", 2) * 2 <= one
+    assert memory.cap_per_device("cpu", 4) * 4 <= one
+    assert memory.cap_per_device("cpu", 1000) == 1
+    assert memory.cap_per_device("gpu", 8) == memory.cap_per_device("gpu", 1)

@@ -11,7 +11,8 @@ allocator pool), times :data:`SAFETY`; on the CPU, a share of the host's availab
 CPU has a hard cap as well (:data:`CAP_PER_DEVICE`): with jaxlib 0.10 on a 2-core machine a
 vmapped MJX Newton solve of 128 or more worlds deadlocks in XLA's batched LAPACK Cholesky (two
 kernels each wait in ParallelBatchMap for work queued behind the other on the same thread pool);
-64 runs.
+64 runs. The pool is the host's, shared by all its CPU devices (``--xla_force_host_platform_
+device_count``): 2 devices of 64 deadlock as one of 128 does, so the CPU cap is split over them.
 
 A chunk that still runs out of memory when it runs is split (see :func:`is_oom`, and
 ``gaitjax.sweep.run``): never a crash that loses the sweep.
@@ -107,8 +108,13 @@ def host_available_bytes() -> int | None:
         return None
 
 
-def cap_per_device(platform: str) -> int:
-    return CAP_PER_DEVICE.get(platform, 4096)
+def cap_per_device(platform: str, n_local: int = 1) -> int:
+    """Largest chunk per device; on the CPU the cap is the host's, split over its ``n_local``
+    devices (they share one thread pool, see the module doc)."""
+    cap = CAP_PER_DEVICE.get(platform, 4096)
+    if platform == "cpu":
+        cap = max(1, cap // max(1, int(n_local)))
+    return cap
 
 
 def balanced(n: int, n_dev: int, cap: int) -> int:

@@ -344,8 +344,8 @@ def run_sweep(spec: Spec, out: str, *, chunk: int | None = None, overwrite: bool
             b, limit = stored_b, "stored"
         elif place.lead:
             try:
-                choice = memory.choose(spec.size, n_dev, memory.cap_per_device(place.platform),
-                                       budget, runner.footprint)
+                cap = memory.cap_per_device(place.platform, len(place.local_devices))
+                choice = memory.choose(spec.size, n_dev, cap, budget, runner.footprint)
             except memory.ChunkTooLarge as e:
                 raise UserError(f"{out}: the sweep does not fit the device memory: {e}") from None
             b, limit = choice.per_device, choice.limit
