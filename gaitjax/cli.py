@@ -70,6 +70,8 @@ def cmd_sweep(a) -> int:
     spec = _load(a.spec)
     if spec.is_optimization:
         raise UserError(f"{a.spec}: has [[free]] parameters: run it with 'gaitjax optimize'")
+    if a.seed is not None:
+        spec = spec.with_seed(a.seed)
     out = a.output or f"{spec.name}.h5"
     _quiet_jax_logs()
     _enable_compile_cache()
@@ -115,6 +117,8 @@ def cmd_optimize(a) -> int:
     if not spec.is_optimization:
         raise UserError(f"{a.spec}: has no [[free]] parameters to optimise (see 'gaitjax params "
                         f"{spec.robot} {spec.gait}' for names, or run it with 'gaitjax sweep')")
+    if a.seed is not None:
+        spec = spec.with_seed(a.seed)
     changes = {}
     if a.method:
         changes["method"] = a.method
@@ -348,6 +352,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="replace a results file of another spec (or a damaged one)")
     s.add_argument("--plot", metavar="PNG", help="also write a heat map of --metric")
     s.add_argument("--metric", default="cot", help="metric for --plot (default cot)")
+    s.add_argument("--seed", type=int, help="override the spec's seed (an independent repeat with "
+                   "other rollout noise)")
     s.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     s.add_argument("-v", "--verbose", action="store_true", help="one line per chunk (no progress bar)")
     g = s.add_argument_group("several hosts (jax.distributed; run the same command on every host)")
@@ -363,6 +369,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("-o", "--output", help="results file (default: <spec name>.h5)")
     s.add_argument("--method", choices=("cmaes", "nelder-mead"), help="override [optimize] method")
     s.add_argument("--max-evals", type=int, help="override [optimize] max_evals")
+    s.add_argument("--seed", type=int, help="override the spec's seed (an independent repeat: "
+                   "other rollout noise and other CMA-ES samples)")
     s.add_argument("--overwrite", action="store_true", help="replace a results file of another spec")
     s.add_argument("--plot", metavar="PNG", help="also plot the samples (over --heatmap if given)")
     s.add_argument("--heatmap", metavar="GRID.h5", help="a sweep of the same axes to plot under the samples")

@@ -188,3 +188,22 @@ def test_params_lists_every_parameter():
     assert r.returncode == 0
     for name in ("ellipse.period", "ellipse.lag", "ellipse.symmetry", "servo.kp", "ground.friction"):
         assert name in r.stdout
+
+
+def test_seed_override_is_an_independent_repeat(swept, tmp_path):
+    """--seed gives the same grid other rollout noise, is recorded, and a file of the spec's own
+    seed is not resumed with another."""
+    import h5py
+
+    from gaitjax.cli import main
+
+    out = str(tmp_path / "seed8.h5")
+    assert main(["sweep", swept["spec"], "-o", out, "--chunk", str(BATCH), "--seed", "8", "-q"]) == 0
+    with h5py.File(swept["out"], "r") as f7, h5py.File(out, "r") as f8:
+        assert int(f7.attrs["seed"]) == 7 and int(f8.attrs["seed"]) == 8
+        a, b = f7["distance"][()], f8["distance"][()]
+        assert a.shape == b.shape and not np.array_equal(a, b)  # other initial velocities
+    r = gaitjax("sweep", swept["spec"], "-o", out, "-q")  # the spec's seed 7 on the seed-8 file
+    assert r.returncode == 2 and "Traceback" not in r.stderr and "seed" in r.stderr
+    r = gaitjax("sweep", swept["spec"], "-o", str(tmp_path / "x.h5"), "--seed", "-1")
+    assert r.returncode == 2 and "--seed" in r.stderr and "Traceback" not in r.stderr

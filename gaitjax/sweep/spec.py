@@ -267,6 +267,15 @@ class Spec:
                               _failer(self.path))
         return dataclasses.replace(self, optimize=opt)
 
+    def with_seed(self, seed: int) -> "Spec":
+        """A copy with another base seed (CLI ``--seed``: independent repeats of a noisy study);
+        the seed is part of :meth:`content`, so the results file records it."""
+        import dataclasses
+
+        if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < _MAX_SEED:
+            raise UserError(f"--seed must be an integer in [0, 2**32), got {seed!r}")
+        return dataclasses.replace(self, seed=int(seed))
+
     @property
     def shape(self) -> tuple[int, ...]:
         """Grid shape: one entry per axis (``()`` for a sweep without axes)."""
