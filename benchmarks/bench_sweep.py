@@ -322,40 +322,32 @@ class Setup:
         from mujoco import mjx
 
         jax, ev = self.jax, self.ev
-        mx, d0, qpos0, n = ev.mx, ev._d0, ev._qpos0, self.n_steps
+        mx, d0, qpos0 = ev.mx, ev._d0, ev._qpos0
 
-        if self.bare_ctrl == "replay" and self.replay_ctrl is not None:
-            # open loop: every rollout replays the torques one recorded gaitjax trot applied, so
-            # the bare scan meets much the same contacts as the closed-loop gait for a while
-            def bare(qvel0, ctrl_seq):
-                d = d0.replace(qpos=qpos0, qvel=qvel0)
+        # every rollout steps through the same control sequence (bare_inputs): nothing but
+        # mjx.Data is carried
+        def bare(qvel0, ctrl_seq):
+            d = d0.replace(qpos=qpos0, qvel=qvel0)
 
-                def body(d, u):
-                    return mjx.step(mx, d.replace(ctrl=u)), None
+            def body(d, u):
+                return mjx.step(mx, d.replace(ctrl=u)), None
 
-                d, _ = jax.lax.scan(body, d, ctrl_seq)
-                return d.qpos
-
-            return jax.jit(jax.vmap(bare, in_axes=(0, None)))
-
-        def bare(qvel0, ctrl):
-            d = d0.replace(qpos=qpos0, qvel=qvel0, ctrl=ctrl)
-
-            def body(d, _):
-                return mjx.step(mx, d), None
-
-            d, _ = jax.lax.scan(body, d, None, length=n)
+            d, _ = jax.lax.scan(body, d, ctrl_seq)
             return d.qpos
 
-        return jax.jit(jax.vmap(bare))
+        return jax.jit(jax.vmap(bare, in_axes=(0, None)))
 
     def bare_inputs(self, B: int):
+        """Initial velocities (B, nv) and the control sequence (n_steps, nu): open loop, the
+        torques one recorded gaitjax trot applied (``replay``: the bare scan meets much the same
+        contacts as the gait for a while), or their mean held (``mean``)."""
         jnp = self.jnp
         qvel = self.init_qvel(self.keys(B))
         if self.bare_ctrl == "replay" and self.replay_ctrl is not None:
-            return (qvel, jnp.asarray(self.replay_ctrl, self.dtype))
-        ctrl = jnp.broadcast_to(jnp.asarray(self.hold_ctrl, self.dtype), (B, self.ev.robot.nu))
-        return (qvel, jnp.asarray(ctrl))
+            seq = self.replay_ctrl
+        else:
+            seq = np.broadcast_to(self.hold_ctrl, (self.n_steps, self.ev.robot.nu))
+        return (qvel, jnp.asarray(seq, self.dtype))
 
 
 def summarize_gaitjax(out) -> dict:

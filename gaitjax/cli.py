@@ -198,7 +198,6 @@ def cmd_diagram(a) -> int:
 
 
 def cmd_render(a) -> int:
-    os.environ.setdefault("MUJOCO_GL", "egl")
     from gaitjax.viz import parse_at, record, render_frames, write_video
 
     spec = _load(a.spec)

@@ -30,7 +30,7 @@ with its seam where the gait has no PLH vertex, away from the stances (:func:`to
 Videos are rendered by MuJoCo's offscreen renderer from the recorded joint positions, with a
 camera that tracks the robot's base. It needs an OpenGL context without a display: EGL (a GPU
 driver, or Debian's ``libegl1`` + ``libegl-mesa0`` on a CPU) or OSMesa (``libosmesa6``),
-chosen by ``MUJOCO_GL`` (default here: ``egl``). GIFs are written with Pillow; MP4 needs the
+chosen by ``MUJOCO_GL`` (``import gaitjax`` picks EGL, else OSMesa, where none is set). GIFs are written with Pillow; MP4 needs the
 ``video`` extra (imageio and imageio-ffmpeg).
 """
 
@@ -566,7 +566,6 @@ def torus_figure(rec: Recording, cycles: float = 2.0, title: str | None = None,
 def render_frames(rec: Recording, fps: float = 30.0, width: int = 640, height: int = 480,
                   distance: float = 1.4, azimuth: float = 135.0, elevation: float = -20.0):
     """RGB frames (N, height, width, 3) uint8 of ``rec``, every 1 / fps s, tracking camera."""
-    os.environ.setdefault("MUJOCO_GL", "egl")
     import mujoco
 
     m = rec.robot.mj_model

@@ -100,30 +100,27 @@ def run_rows(ev, rows: list[dict], seed: int, chunk: int = CHUNK) -> dict[str, n
     return {m: np.concatenate(v) for m, v in out.items()} | {"params": flat}
 
 
-def table1_rows(trials: int, seed: int):
-    rnd = randomise(3 * 3 * trials, seed)
+def _condition_rows(conditions, trials: int, seed: int):
+    """``trials`` rows per ``(label, fixed parameters)`` condition, in order, each with its own
+    draw of the randomised parameters."""
+    rnd = randomise(len(conditions) * trials, seed)
     rows, labels = [], []
-    i = 0
-    for g, gv in GAITS.items():
-        for t, tp in TERRAINS.items():
-            for _ in range(trials):
-                rows.append({"sbg.mode": gv, **tp, **{k: float(v[i]) for k, v in rnd.items()}})
-                labels.append((g, t))
-                i += 1
+    for label, fixed in conditions:
+        for _ in range(trials):
+            i = len(rows)
+            rows.append({**fixed, **{k: float(v[i]) for k, v in rnd.items()}})
+            labels.append(label)
     return rows, labels
+
+
+def table1_rows(trials: int, seed: int):
+    return _condition_rows([((g, t), {"sbg.mode": gv, **tp}) for g, gv in GAITS.items()
+                            for t, tp in TERRAINS.items()], trials, seed)
 
 
 def course_rows(trials: int, seed: int):
-    rnd = randomise(2 * 4 * trials, seed + 1)
-    rows, labels = [], []
-    i = 0
-    for c, cp in COURSES.items():
-        for mname, mv in MODES.items():
-            for _ in range(trials):
-                rows.append({"sbg.mode": mv, **cp, **{k: float(v[i]) for k, v in rnd.items()}})
-                labels.append((c, mname))
-                i += 1
-    return rows, labels
+    return _condition_rows([((c, mname), {"sbg.mode": mv, **cp}) for c, cp in COURSES.items()
+                            for mname, mv in MODES.items()], trials, seed + 1)
 
 
 def summarise(res, labels, keys):
@@ -158,7 +155,7 @@ def write_group(h5, name, res, labels, summary, label_names=None, attrs=None):
 
     from gaitjax.registry import REGISTRY
     from gaitjax.studies.biped_rollout import BipedEvaluator
-    from gaitjax.studies.rise import _h5_scale, _h5_var
+    from gaitjax import netcdf
 
     g = h5.require_group(name)
     for k in list(g):
@@ -167,30 +164,30 @@ def write_group(h5, name, res, labels, summary, label_names=None, attrs=None):
     specs = {m.name: m for m in BipedEvaluator.METRICS}
     param_set = REGISTRY.param_set("biped", "sbg")
     row_doc = "rollout: one randomised trial of one condition"
-    row = _h5_scale(g, "row", np.arange(n, dtype=np.int64), long_name=row_doc)
+    row = netcdf.scale(g, "row", np.arange(n, dtype=np.int64), long_name=row_doc)
     lab = ["/".join(x) for x in labels]
     names = list(label_names or ())
-    _h5_var(g, "label", np.array(lab, dtype=object), (row,),
+    netcdf.variable(g, "label", np.array(lab, dtype=object), (row,),
             long_name="condition of the row" + (f" ({'/'.join(names)})" if names else ""))
     for i, ln in enumerate(names):
-        _h5_var(g, ln, np.array([x[i] for x in labels], dtype=object), (row,), long_name=ln)
+        netcdf.variable(g, ln, np.array([x[i] for x in labels], dtype=object), (row,), long_name=ln)
     seen: dict[str, int] = {}
     trial = np.zeros(n, np.int64)
     for i, x in enumerate(lab):
         trial[i] = seen[x] = seen.get(x, -1) + 1
-    _h5_var(g, "trial", trial, (row,), long_name="index of the randomised trial within its condition")
+    netcdf.variable(g, "trial", trial, (row,), long_name="index of the randomised trial within its condition")
     coords = " ".join(["label", *names, "trial"])
     for k, v in res.items():
         if k == "params":
             p = g.create_group("params")
-            prow = _h5_scale(p, "row", np.arange(n, dtype=np.int64), long_name=row_doc)
+            prow = netcdf.scale(p, "row", np.arange(n, dtype=np.int64), long_name=row_doc)
             for pn, pv in v.items():
                 spec = param_set[pn] if pn in param_set else None
-                _h5_var(p, pn, pv, (prow,), units=spec.unit if spec else None,
+                netcdf.variable(p, pn, pv, (prow,), units=spec.unit if spec else None,
                         description=spec.doc if spec else None)
         else:
             spec = specs.get(k)
-            _h5_var(g, k, v, (row,), units=spec.unit if spec else None,
+            netcdf.variable(g, k, v, (row,), units=spec.unit if spec else None,
                     description=spec.doc if spec else None, coordinates=coords)
     g.attrs["summary"] = json.dumps(summary)
     for k, v in (attrs or {}).items():
@@ -243,14 +240,14 @@ def write_traces(h5, t, out, tr, qpos=None, joints=None, thresholds=None, attrs=
     given, ``xy``, ``xyz``, ``sole`` R/L, ``selector_input`` z/H); the walks' metrics per course
     and the selector's ``thresholds`` in attributes."""
     from gaitjax.gaits.modules import NAMES
-    from gaitjax.studies.rise import _h5_scale, _h5_var
+    from gaitjax import netcdf
 
     g = h5.require_group("traces")
     for k in list(g):
         del g[k]
     n_course = len(next(iter(tr.values()))) if tr else len(COURSES)
-    time_ = _h5_scale(g, "time", np.asarray(t), units="s", long_name="time at the end of the control tick")
-    course = _h5_scale(g, "course", np.array(list(COURSES)[:n_course], dtype=object),
+    time_ = netcdf.scale(g, "time", np.asarray(t), units="s", long_name="time at the end of the control tick")
+    course = netcdf.scale(g, "course", np.array(list(COURSES)[:n_course], dtype=object),
                        long_name="course of section 6.1: I, a 5-degree slope then yielding ground; "
                                  "II, even ground then the slope")
     labels = {"qpos_entry": qpos, "joint": joints, "xy": ["x", "y"], "xyz": ["x", "y", "z"],
@@ -263,7 +260,7 @@ def write_traces(h5, t, out, tr, qpos=None, joints=None, thresholds=None, attrs=
         if dim not in scales:
             lab = labels.get(dim)
             vals = np.array(list(lab), dtype=object) if lab is not None and len(lab) == size else np.arange(size)
-            scales[dim] = _h5_scale(g, dim, vals)
+            scales[dim] = netcdf.scale(g, dim, vals)
         return scales[dim]
 
     gait_doc = "module walking: " + ", ".join(f"{k} {v}" for k, v in NAMES.items())
@@ -273,7 +270,7 @@ def write_traces(h5, t, out, tr, qpos=None, joints=None, thresholds=None, attrs=
         if len(extra) != v.ndim - 2:
             extra = tuple(f"{k}_{i}" for i in range(v.ndim - 2))
         dims = (course, time_, *(scale(d, n) for d, n in zip(extra, v.shape[2:])))
-        _h5_var(g, k, v, dims, units=units, description=gait_doc if k == "gait" else doc)
+        netcdf.variable(g, k, v, dims, units=units, description=gait_doc if k == "gait" else doc)
     for k, v in out.items():
         g.attrs[k] = np.asarray(v).tolist()
     for k, v in (thresholds or {}).items():

@@ -121,7 +121,7 @@ class BipedEvaluator(Evaluator):
         n_pair = robot.mj_model.npair
         pair_side = jnp.asarray(np.repeat([0, 1], n_pair // 2))  # pairs: R soles then L soles
         links = jnp.arange(1, robot.mj_model.nbody)
-        m_links = mx.body_mass[links]
+        m_links, i_links = mx.body_mass[links], mx.body_inertia[links]
         x_start = self._qpos0[0]
 
         def link_vel(d):
@@ -161,7 +161,7 @@ class BipedEvaluator(Evaluator):
             v, w = link_vel(d)
             a_lin, a_ang = (v - vw_prev[0]) / dt, (w - vw_prev[1]) / dt
             R = d.ximat[links].reshape(-1, 3, 3)
-            inertia_w = jnp.einsum("nij,nj->ni", R * R, mx.body_inertia[links])
+            inertia_w = jnp.einsum("nij,nj->ni", R * R, i_links)
             p_tot, p_sag, p_lat = supplemented_power(m_links, inertia_w, v, w, a_lin, a_ang, g_vec)
             walking = (t < gstate.t_done) & ~acc.fell & ~acc.diverged
             p3 = jnp.stack([p_tot, p_sag, p_lat])

@@ -36,6 +36,7 @@ import time
 
 import numpy as np
 
+from gaitjax import netcdf
 from gaitjax.errors import UserError
 
 #: friction and grip strength (load limit, N) ranges of the randomised trials
@@ -161,46 +162,6 @@ _STAT_DOC = {
 _TRIAL_DOC = "randomised trial: trial i of each controller climbs the same surface (conditions/)"
 
 
-def _h5_dataset(g, name: str, values, compression=None):
-    """A dataset of ``values``; strings as variable-length UTF-8."""
-    import h5py
-
-    v = np.asarray(values)
-    if v.dtype.kind in "USO":
-        text = np.array([x.decode() if isinstance(x, bytes) else str(x) for x in v.ravel().tolist()],
-                        dtype=object).reshape(v.shape)
-        return g.create_dataset(name, data=text, dtype=h5py.string_dtype("utf-8"), compression=compression)
-    return g.create_dataset(name, data=v, compression=compression)
-
-
-def _set_attrs(d, attrs) -> None:
-    for k, a in attrs.items():
-        if a is not None:
-            d.attrs[k] = a
-
-
-def _h5_scale(g, name: str, values, **attrs):
-    """A 1-D coordinate ``name`` in group ``g``, made an HDF5 dimension scale: a netCDF dimension
-    and its coordinate variable (xarray's index of that dimension)."""
-    d = _h5_dataset(g, name, values)
-    d.make_scale(name)
-    _set_attrs(d, attrs)
-    return d
-
-
-def _h5_var(g, name: str, data, dims, compression=None, **attrs):
-    """A dataset ``name`` in group ``g`` with its dimensions attached to the scales ``dims``
-    (attributes whose value is None are left out)."""
-    d = _h5_dataset(g, name, data, compression)
-    if d.shape != tuple(s.shape[0] for s in dims):
-        raise ValueError(f"{g.name}/{name}: shape {d.shape} does not match its dimensions "
-                         f"{[s.name for s in dims]}")
-    for i, s in enumerate(dims):
-        d.dims[i].attach_scale(s)
-    _set_attrs(d, attrs)
-    return d
-
-
 def write_h5(path: str, results) -> None:
     """Write the study's results as netCDF-4-compatible HDF5.
 
@@ -224,14 +185,14 @@ def write_h5(path: str, results) -> None:
     leg_attrs = dict(long_name="leg number (1 to 6)")
 
     def trial_scale(g, n):
-        return _h5_scale(g, "trial", np.arange(n, dtype=np.int64), long_name=_TRIAL_DOC)
+        return netcdf.scale(g, "trial", np.arange(n, dtype=np.int64), long_name=_TRIAL_DOC)
 
     with h5py.File(path, "w") as f:
         f.attrs["description"] = ("RiSE feedforward pentapod vs feedback behaviour: traction force profiles by "
                                   "leg phase (Figs. 8-9), climb progress and falls, randomised trials")
         f.attrs["settings"] = json.dumps(results["settings"])
         f.attrs["summary"] = json.dumps({str(k): v for k, v in results["summary"].items()})
-        _h5_scale(f, "phase_edges", edges, units="turn",
+        netcdf.scale(f, "phase_edges", edges, units="turn",
                   description="leg phase psi_i = phi - rho_i bin edges (0 = start of stance)")
         f.attrs["force_hist_range_N"] = FORCE_RANGE
         f.attrs["force_hist_bin_N"] = FORCE_BIN
@@ -241,7 +202,7 @@ def write_h5(path: str, results) -> None:
         cond_attrs = {"friction": dict(units="1", description="friction coefficient of the surface"),
                       "grip_strength": dict(units="N", description="load limit of a gripping foot (rise.load_limit)")}
         for k, v in cond.items():
-            _h5_var(cg, k, v, (tc,), **cond_attrs.get(k, {}))
+            netcdf.variable(cg, k, v, (tc,), **cond_attrs.get(k, {}))
         for w, per in results["walls"].items():
             g = f.create_group(f"wall_{w:g}deg")
             g.attrs["wall_angle_deg"] = w
@@ -251,15 +212,15 @@ def write_h5(path: str, results) -> None:
                 n = len(next(iter(r["metrics"].values())))
                 # profile statistics (leg, phase) and the pooled histogram (leg, phase, force)
                 p = h.create_group("profile")
-                leg = _h5_scale(p, "leg", np.arange(1, 7, dtype=np.int64), **leg_attrs)
-                ph = _h5_scale(p, "phase", 0.5 * (edges[:-1] + edges[1:]), **phase_attrs)
-                fo = _h5_scale(p, "force", 0.5 * (f_edges[:-1] + f_edges[1:]), units="N",
+                leg = netcdf.scale(p, "leg", np.arange(1, 7, dtype=np.int64), **leg_attrs)
+                ph = netcdf.scale(p, "phase", 0.5 * (edges[:-1] + edges[1:]), **phase_attrs)
+                fo = netcdf.scale(p, "force", 0.5 * (f_edges[:-1] + f_edges[1:]), units="N",
                                long_name=f"traction, centre of a histogram bin of {FORCE_BIN:g} N")
                 for k, v in r["stats"].items():
-                    _h5_var(p, k, np.asarray(v, np.float64), (leg, ph), units="ticks" if k == "count" else "N",
+                    netcdf.variable(p, k, np.asarray(v, np.float64), (leg, ph), units="ticks" if k == "count" else "N",
                             description=_STAT_DOC.get(k, k) + " per leg and leg-phase bin over the metrics "
                             "window, pooled over the trials")
-                _h5_var(p, "hist", r["extras"]["hist"].sum(axis=0), (leg, ph, fo), compression="gzip",
+                netcdf.variable(p, "hist", r["extras"]["hist"].sum(axis=0), (leg, ph, fo), compression="gzip",
                         units="ticks", description="histogram of traction per leg and leg-phase bin, "
                         "pooled over the trials (force_hist_range_N, force_hist_bin_N)")
                 # per-trial metrics, final state and parameters
@@ -267,11 +228,11 @@ def write_h5(path: str, results) -> None:
                 tm = trial_scale(m, n)
                 for k, v in r["metrics"].items():
                     spec = metric_specs.get(k)
-                    _h5_var(m, k, v, (tm,), units=spec.unit if spec else None,
+                    netcdf.variable(m, k, v, (tm,), units=spec.unit if spec else None,
                             description=spec.doc if spec else None)
                 t = h.create_group("trials")
                 tt = trial_scale(t, n)
-                tl = _h5_scale(t, "leg", np.arange(1, 7, dtype=np.int64), **leg_attrs)
+                tl = netcdf.scale(t, "leg", np.arange(1, 7, dtype=np.int64), **leg_attrs)
                 trial_attrs = {
                     "n_tears": ((tt,), dict(units="1", description="feet torn out over the trial")),
                     "grip_time": ((tt, tl), dict(units="s", description="time each foot gripped in the window")),
@@ -279,12 +240,12 @@ def write_h5(path: str, results) -> None:
                 }
                 for k in ("n_tears", "grip_time", "rho"):
                     dims, attrs = trial_attrs[k]
-                    _h5_var(t, k, r["extras"][k], dims, **attrs)
+                    netcdf.variable(t, k, r["extras"][k], dims, **attrs)
                 q = h.create_group("params")
                 tq = trial_scale(q, n)
                 for k, v in r["params"].items():
                     spec = param_set[k] if k in param_set else None
-                    _h5_var(q, k, v, (tq,), units=spec.unit if spec else None,
+                    netcdf.variable(q, k, v, (tq,), units=spec.unit if spec else None,
                             description=spec.doc if spec else None)
 
 

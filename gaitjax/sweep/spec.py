@@ -272,9 +272,10 @@ class Spec:
         the seed is part of :meth:`content`, so the results file records it."""
         import dataclasses
 
-        if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < _MAX_SEED:
-            raise UserError(f"--seed must be an integer in [0, 2**32), got {seed!r}")
-        return dataclasses.replace(self, seed=int(seed))
+        def fail(msg: str):
+            raise UserError(msg) from None
+
+        return dataclasses.replace(self, seed=_check_seed(seed, "--seed", fail))
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -453,9 +454,7 @@ def parse_spec(text: str, registry: Registry, path: str | None = None) -> Spec:
         dflt = "" if "settle" in doc else f" (default {DEFAULT_SETTLE:g} s)"
         fail(f"'settle' {settle:g} s{dflt} must be less than 'duration' {duration:g} s")
 
-    seed = doc.get("seed", DEFAULT_SEED)
-    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < _MAX_SEED:
-        fail(f"'seed' must be an integer in [0, 2**32), got {seed!r}")
+    seed = _check_seed(doc.get("seed", DEFAULT_SEED), "'seed'", fail)
 
     fixed = _parse_fixed(doc.get("fixed", {}), params, fail)
     axes = _parse_axes(doc.get("axes", []), params, fail)
@@ -475,6 +474,12 @@ def parse_spec(text: str, registry: Registry, path: str | None = None) -> Spec:
     return Spec(name=name, description=description, robot=robot, gait=gait,
                 duration=duration, settle=settle, seed=seed, fixed=fixed, axes=tuple(axes),
                 params=params, text=text, path=path, free=tuple(free), optimize=optimize)
+
+
+def _check_seed(seed, what: str, fail) -> int:
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < _MAX_SEED:
+        fail(f"{what} must be an integer in [0, 2**32), got {seed!r}")
+    return int(seed)
 
 
 def _failer(path):

@@ -1,0 +1,47 @@
+"""netCDF-4-compatible HDF5 written with h5py: dimension scales and the variables attached to them,
+so that ``xarray.open_dataset(path, group=..., engine="h5netcdf")`` opens each group with named
+dimensions, coordinates and units (used by the study commands' results files)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def dataset(g, name: str, values, compression=None):
+    """A dataset of ``values``; strings as variable-length UTF-8."""
+    import h5py
+
+    v = np.asarray(values)
+    if v.dtype.kind in "USO":
+        text = np.array([x.decode() if isinstance(x, bytes) else str(x) for x in v.ravel().tolist()],
+                        dtype=object).reshape(v.shape)
+        return g.create_dataset(name, data=text, dtype=h5py.string_dtype("utf-8"), compression=compression)
+    return g.create_dataset(name, data=v, compression=compression)
+
+
+def set_attrs(d, attrs) -> None:
+    for k, a in attrs.items():
+        if a is not None:
+            d.attrs[k] = a
+
+
+def scale(g, name: str, values, **attrs):
+    """A 1-D coordinate ``name`` in group ``g``, made an HDF5 dimension scale: a netCDF dimension
+    and its coordinate variable (xarray's index of that dimension)."""
+    d = dataset(g, name, values)
+    d.make_scale(name)
+    set_attrs(d, attrs)
+    return d
+
+
+def variable(g, name: str, data, dims, compression=None, **attrs):
+    """A dataset ``name`` in group ``g`` with its dimensions attached to the scales ``dims``
+    (attributes whose value is None are left out)."""
+    d = dataset(g, name, data, compression)
+    if d.shape != tuple(s.shape[0] for s in dims):
+        raise ValueError(f"{g.name}/{name}: shape {d.shape} does not match its dimensions "
+                         f"{[s.name for s in dims]}")
+    for i, s in enumerate(dims):
+        d.dims[i].attach_scale(s)
+    set_attrs(d, attrs)
+    return d
