@@ -3,9 +3,11 @@
 An optimisation spec is a sweep spec with ``[[free]]`` parameters (box-bounded) and an
 ``[optimize]`` table (see :mod:`gaitjax.sweep.spec`). Its ``[[axes]]``, if any, form an outer
 grid: one optimisation per grid point (the Minitaur seed optimises each left/right symmetry
-separately). Each generation of the optimiser is one batched rollout of the spec's robot and
-gait, padded to one fixed batch so that a single compiled function serves every generation (and
-every restart, whose larger populations are cut into batches of that size).
+separately). The optimisations of all outer points run together, and with ``instances = K``
+each point has K independent runs (own seeds and start points, the point's ``max_evals`` split
+between them): every round, the populations of all of them are one batched rollout of the
+spec's robot and gait, padded to one fixed batch so that a single compiled function serves every
+round (and every restart, whose larger populations are cut into batches of that size).
 
 A failed rollout (a fall, a divergence, no progress: cost inf) ranks after every finite cost,
 as the optimisers require; among failed ones the optimiser is shown how long the robot stayed
@@ -83,6 +85,76 @@ class OptimizeReport:
     already_complete: bool = False
 
 
+def instance_seed(seed: int, point: int, instance: int) -> int:
+    """The seed of run ``instance`` at outer point ``point``: the spec's seed plus the point for
+    the first run (as with one run a point), a hash of all three for the others."""
+    if instance == 0:
+        return int(seed) + int(point)
+    return int(np.random.SeedSequence([int(seed), int(point), int(instance)]).generate_state(1)[0]
+               % 2**31)
+
+
+def _start(x0: np.ndarray, lo: np.ndarray, span: np.ndarray, instance: int, restart_from: str):
+    """Where a CMA-ES run (and its restarts) starts: ``init`` everywhere, or, with
+    ``restart_from = "random"``, the first run of the first instance at init and every other
+    start uniform in the box."""
+    if restart_from != "random":
+        return x0
+    calls: list[int] = []
+
+    def start(rng):
+        calls.append(1)
+        if instance == 0 and len(calls) == 1:
+            return x0
+        return lo + rng.random(len(lo)) * span
+
+    return start
+
+
+class _Point:
+    """The bookkeeping of one outer point's optimisation: its archive rows (runs interleave,
+    one segment per round), what each run evaluated, and its best so far."""
+
+    def __init__(self, index: int, label: str, base: dict, row0: int, runs: int):
+        self.index, self.label, self.base, self.row0 = index, label, base, row0
+        self.row = row0
+        self.best = math.inf
+        self.gen = 0
+        self.segments: list[list[tuple[int, int]]] = [[] for _ in range(runs)]
+        self.point_evals: list[list[int]] = [[] for _ in range(runs)]
+        self._costs: list[list[np.ndarray]] = [[] for _ in range(runs)]
+        self._rows: list[tuple[int, np.ndarray, np.ndarray, dict]] = []
+
+    def add(self, i: int, r: int, X: np.ndarray, costs: np.ndarray, mets: dict) -> None:
+        k = len(X)
+        self.segments[i].append((r, k))
+        self.point_evals[i].append(r + k - self.row0)
+        self._costs[i].append(costs)
+        self._rows.append((r, X, costs, mets))
+        fin = costs[np.isfinite(costs)]
+        if fin.size:
+            self.best = min(self.best, float(fin.min()))
+
+    def run_costs(self, i: int) -> np.ndarray:
+        return np.concatenate(self._costs[i]) if self._costs[i] else np.zeros(0)
+
+    def result(self, mine, metric_names) -> PointResult:
+        rows = sorted(self._rows, key=lambda t: t[0])
+        allc = np.concatenate([t[2] for t in rows]) if rows else np.zeros(0)
+        ib = _best_row(allc)
+        if ib is not None:
+            allx = np.concatenate([t[1] for t in rows])
+            bm = {k: np.concatenate([t[3][k] for t in rows])[ib] for k in metric_names}
+            x, cost = allx[ib], float(allc[ib])
+        else:
+            bm, x, cost = {}, np.asarray(mine[0][1].x), math.inf
+        stop: list[str] = []
+        for _, r in mine:
+            stop += [s for s in r.stop if s not in stop]
+        return PointResult(self.index, self.label, x, cost, int(self.row - self.row0),
+                           int(sum(r.generations for _, r in mine)), tuple(stop), bm)
+
+
 # ---------------------------------------------------------------------------------------------
 # outer grid
 # ---------------------------------------------------------------------------------------------
@@ -107,13 +179,15 @@ def _capacity(spec: Spec, n: int) -> tuple[int, int]:
     from gaitjax.optim import default_popsize
 
     o = spec.optimize
+    K = o.instances  # each run stops after the generation that reaches its share of max_evals
+    share = -(-o.max_evals // K)
     if o.method == "cmaes":
         lam0 = o.popsize or default_popsize(n)
         biggest = lam0 * (2 ** 9 if o.restarts != "none" else 1)  # IPOP/BIPOP: 9 restarts at most
-        return o.max_evals + min(biggest, max(o.max_evals, lam0)), lam0
+        return o.max_evals + K * min(biggest, max(share, lam0)), lam0
     # Nelder-Mead evaluates n + 1 vertices once, then 4 trial points per iteration (a shrink: n):
     # the batch follows the iterations, the rare larger steps are cut into several batches
-    return o.max_evals + max(n + 1, 4) * o.repeats, 4 * o.repeats
+    return o.max_evals + K * max(n + 1, 4) * o.repeats, 4 * o.repeats
 
 
 # ---------------------------------------------------------------------------------------------
@@ -154,6 +228,7 @@ def _create(path: str, spec: Spec, cap: int, versions: dict) -> None:
             a["free_high"] = np.array([f.high for f in spec.free])
             a["capacity"] = np.int64(cap)
             a["seed"] = np.int64(spec.seed)
+            a["instances"] = np.int64(spec.optimize.instances)
             a["complete"] = np.int8(0)
             a["created"] = time.strftime("%Y-%m-%dT%H:%M:%S%z")
             pg = f.create_group("points")
@@ -166,7 +241,7 @@ def _create(path: str, spec: Spec, cap: int, versions: dict) -> None:
             ag = f.create_group("archive")
             ag.create_dataset("x", shape=(N, n), dtype="f8", fillvalue=np.nan)
             ag.create_dataset("cost", shape=(N,), dtype="f8", fillvalue=np.inf)
-            for k in ("generation", "restart", "point"):
+            for k in ("generation", "restart", "point", "instance"):
                 ag.create_dataset(k, shape=(N,), dtype="i4", fillvalue=-1)
             ag.create_dataset("done", shape=(N,), dtype="i1", fillvalue=0)
             am = ag.create_group("metrics")
@@ -175,7 +250,7 @@ def _create(path: str, spec: Spec, cap: int, versions: dict) -> None:
                 am.create_dataset(m.name, shape=(N,), dtype="i1" if m.kind == "bool" else "f8",
                                   fillvalue=fill).attrs["units"] = m.unit
             hg = f.create_group("history")
-            for k in ("point", "restart", "generation", "evals", "popsize"):
+            for k in ("point", "instance", "restart", "generation", "evals", "popsize"):
                 hg.create_dataset(k, shape=(N,), dtype="i8", fillvalue=-1)
             for k in ("best", "median", "best_so_far", "sigma"):
                 hg.create_dataset(k, shape=(N,), dtype="f8", fillvalue=np.nan)
@@ -256,7 +331,7 @@ def run_optimize(spec: Spec, out: str, *, overwrite: bool = False, progress: boo
     """
     import jax
 
-    from gaitjax.optim import Termination, minimize, minimize_nelder_mead
+    from gaitjax.optim import Termination, cmaes_steps, nelder_mead_steps, run_together
     from gaitjax.rollout import get_evaluator, rollout_keys
     from gaitjax.sweep.memory import cap_per_device
     from gaitjax.sweep.run import _StopFlag
@@ -282,7 +357,6 @@ def run_optimize(spec: Spec, out: str, *, overwrite: bool = False, progress: boo
             return OptimizeReport(out, o.method, o.metric, res, 0, 0, 0, 0, False,
                                   time.perf_counter() - t_start, already_complete=True)
         ev = get_evaluator(spec.robot, spec.gait, spec.duration, spec.settle)
-        batch = max(1, min(cap_per_device(jax.default_backend()), int(math.ceil(gen0 / 8) * 8)))
         A = f["archive"]
         done_rows = np.asarray(A["done"][:], bool)
         stored_x = np.asarray(A["x"][:])
@@ -293,7 +367,7 @@ def run_optimize(spec: Spec, out: str, *, overwrite: bool = False, progress: boo
         best_done = np.asarray(f["best"]["done"][:], bool)
 
         counters = {"computed": 0, "replayed": 0, "evaluated": 0}
-        results: list[PointResult] = []
+        results: list[PointResult | None] = [None] * len(pts)
         interrupted = False
         bar = None
         if progress and not verbose:
@@ -301,104 +375,127 @@ def run_optimize(spec: Spec, out: str, *, overwrite: bool = False, progress: boo
 
             bar = tqdm(total=o.max_evals * len(pts), unit="rollout", desc=spec.name,
                        file=sys.stderr, dynamic_ncols=True)
+        K = o.instances
+        budgets = [o.max_evals // K + (1 if i < o.max_evals % K else 0) for i in range(K)]
         with _StopFlag("the generation in flight") as stop:
+            # every point not finished by an earlier run, each with its K independent runs
+            live: list[_Point] = []
             for p, (label, point_vals) in enumerate(pts):
                 if best_done[p]:  # finished by an earlier run of this command
-                    results.append(_read_points(f, pts)[p])
+                    results[p] = _read_points(f, pts)[p]
                     if bar is not None:
-                        bar.update(min(o.max_evals, results[-1].evals))
+                        bar.update(min(o.max_evals, results[p].evals))
                     continue
-                base = {**spec.fixed, **point_vals}
-                row0 = p * cap  # this point's first archive row
-                state = {"row": row0, "best": math.inf, "gen": 0}
-                rec_metrics: list[dict] = []
-                rec_x: list[np.ndarray] = []
-                rec_costs: list[np.ndarray] = []
+                live.append(_Point(p, label, {**spec.fixed, **point_vals}, p * cap, K))
+            jobs: list[tuple[_Point, int]] = [(pt, i) for pt in live for i in range(K)]
+            # one compiled batch for every round: the first round's rows (all runs' first
+            # populations), at most the device's cap; larger rounds are cut into batches
+            batch = max(1, min(cap_per_device(jax.default_backend()),
+                               int(math.ceil(max(1, len(jobs)) * gen0 / 8) * 8)))
 
-                def cost_fn(X, base=base, state=state, p=p, rec_metrics=rec_metrics,
-                            rec_x=rec_x, rec_costs=rec_costs):
+            def make_callback(pt: _Point, i: int):
+                def callback(info):
+                    pt.gen += 1
+                    if bar is not None:
+                        bar.set_postfix_str(f"{pt.label} gen {pt.gen} best {pt.best:.4g}",
+                                            refresh=False)
+                    elif verbose:
+                        run = f"run {i} " if K > 1 else ""
+                        print(f"gaitjax: {pt.label}: {run}restart {info.restart} gen "
+                              f"{info.generation + 1}: {info.evals} evals, best {o.metric} "
+                              f"{pt.best:.4g}, sigma {info.sigma:.3g}", file=sys.stderr,
+                              flush=True)
+                    return stop.stop
+                return callback
+
+            steps = []
+            for pt, i in jobs:
+                common = dict(bounds=(lo, hi), names=names, max_evals=budgets[i],
+                              timeout=o.timeout or math.inf, callback=make_callback(pt, i))
+                if o.method == "cmaes":
+                    steps.append(cmaes_steps(
+                        _start(x0, lo, span, i, o.restart_from), o.sigma0 * span,
+                        popsize=o.popsize or None,
+                        restarts=None if o.restarts == "none" else o.restarts,
+                        seed=instance_seed(spec.seed, pt.index, i),
+                        termination=Termination(max_generations=o.generations or None), **common))
+                else:
+                    x_i = x0 if i == 0 else _start(x0, lo, span, i, "random")(
+                        np.random.default_rng(instance_seed(spec.seed, pt.index, i)))
+                    steps.append(nelder_mead_steps(x_i, o.sigma0 * span, repeats=o.repeats,
+                                                   max_iterations=o.generations or None,
+                                                   **common))
+
+            def evaluate(pops, ids):
+                """One round: every running optimisation's population, in one batched rollout
+                (rows already stored by an earlier run are served from the file)."""
+                segs = []  # (job, first row, X, replayed)
+                for X, j in zip(pops, ids):
+                    pt, i = jobs[j]
                     X = np.asarray(X, dtype=np.float64)
                     k = len(X)
-                    r = state["row"]
-                    if r + k > row0 + cap:
+                    r = pt.row
+                    if r + k > pt.row0 + cap:
                         raise RuntimeError("archive capacity exceeded")  # guarded by max_evals
-                    if done_rows[r:r + k].all():  # resume: replay the stored generation
-                        if not np.allclose(stored_x[r:r + k], X, rtol=1e-9, atol=1e-12):
-                            raise UserError(
-                                f"{out}: cannot resume: the optimiser's replay differs from the "
-                                f"stored run at evaluation {r - row0} of point {label!r} (other "
-                                "package versions?); use --overwrite to start again")
+                    replay = k > 0 and bool(done_rows[r:r + k].all())
+                    if replay and not np.allclose(stored_x[r:r + k], X, rtol=1e-9, atol=1e-12):
+                        raise UserError(
+                            f"{out}: cannot resume: the optimiser's replay differs from the "
+                            f"stored run at evaluation {r - pt.row0} of point {pt.label!r} (other "
+                            "package versions?); use --overwrite to start again")
+                    segs.append((j, r, X, replay))
+                    pt.row = r + k
+                todo = [sg for sg in segs if not sg[3] and len(sg[2])]
+                if todo:
+                    Xs = np.concatenate([sg[2] for sg in todo])
+                    rows = np.concatenate([np.arange(sg[1], sg[1] + len(sg[2])) for sg in todo])
+                    base = {name: np.concatenate([np.full(len(sg[2]), jobs[sg[0]][0].base[name])
+                                                  for sg in todo])
+                            for name in live[0].base} if live else {}
+                    mets_all = _evaluate(ev, base, names, Xs, spec.seed, rows, batch, rollout_keys)
+                    counters["computed"] += len(Xs)
+                    counters["evaluated"] += int(math.ceil(len(Xs) / batch) * batch)
+                computed_at = 0
+                out_costs = []
+                for j, r, X, replay in segs:
+                    pt, i = jobs[j]
+                    k = len(X)
+                    if replay:
                         costs = stored_cost[r:r + k]
                         mets = {m: v[r:r + k] for m, v in stored_metrics.items()}
                         counters["replayed"] += k
-                    else:
-                        mets = _evaluate(ev, base, names, X, spec.seed, r, batch, rollout_keys)
-                        counters["computed"] += k
-                        counters["evaluated"] += int(math.ceil(k / batch) * batch)
+                    elif k:
+                        mets = {m: v[computed_at:computed_at + k] for m, v in mets_all.items()}
+                        computed_at += k
                         c = np.asarray(mets[o.metric], dtype=np.float64)
                         costs = np.where(np.isfinite(c), c, np.inf)
-                        _write_rows(f, r, X, costs, p, mets)
-                    rec_metrics.append(mets)
-                    rec_x.append(X)
-                    rec_costs.append(costs)
-                    state["row"] = r + k
-                    fin = costs[np.isfinite(costs)]
-                    if fin.size:
-                        state["best"] = min(state["best"], float(fin.min()))
+                        _write_rows(f, r, X, costs, pt.index, mets)
+                    else:
+                        costs = np.zeros(0)
+                        mets = {m: v[r:r] for m, v in stored_metrics.items()}
+                    pt.add(i, r, X, costs, mets)
                     if bar is not None:
                         bar.update(k)
-                    return ranking_costs(costs, mets, spec.duration)
+                    out_costs.append(ranking_costs(costs, mets, spec.duration))
+                return out_costs
 
-                def callback(info, state=state, label=label):
-                    state["gen"] += 1
-                    if bar is not None:
-                        bar.set_postfix_str(f"{label} gen {state['gen']} best "
-                                            f"{state['best']:.4g}", refresh=False)
-                    elif verbose:
-                        print(f"gaitjax: {label}: restart {info.restart} gen {info.generation + 1}:"
-                              f" {info.evals} evals, best {o.metric} {state['best']:.4g},"
-                              f" sigma {info.sigma:.3g}", file=sys.stderr, flush=True)
-                    return stop.stop
-
-                common = dict(bounds=(lo, hi), names=names, max_evals=o.max_evals,
-                              timeout=o.timeout or math.inf, callback=callback)
-                if o.method == "cmaes":
-                    term = Termination(max_generations=o.generations or None)
-                    start = x0
-                    if o.restart_from == "random":  # first run at init, restarts anywhere
-                        calls = []
-
-                        def start(rng, calls=calls):
-                            calls.append(1)
-                            return x0 if len(calls) == 1 else lo + rng.random(len(lo)) * span
-                    r = minimize(cost_fn, start, o.sigma0 * span, popsize=o.popsize or None,
-                                 restarts=None if o.restarts == "none" else o.restarts,
-                                 seed=spec.seed + p, termination=term, **common)
-                else:
-                    r = minimize_nelder_mead(cost_fn, x0, o.sigma0 * span, repeats=o.repeats,
-                                             max_iterations=o.generations or None, **common)
-                # the archive rows this optimisation wrote (check the driver's bookkeeping)
-                nrow = state["row"] - row0
-                if len(r.archive.costs) != nrow:
-                    raise RuntimeError(f"archive rows {len(r.archive.costs)} != evaluated {nrow}")
-                _write_archive_meta(f, slice(row0, row0 + nrow), r.archive)
-                allm = {k: np.concatenate([m[k] for m in rec_metrics]) for k in stored_metrics} \
-                    if rec_metrics else {}
-                allc = np.concatenate(rec_costs) if rec_costs else np.zeros(0)
-                ib = _best_row(allc)
-                bm = {k: v[ib] for k, v in allm.items()} if ib is not None else {}
-                bx = np.concatenate(rec_x)[ib] if ib is not None else np.asarray(r.x)
-                was_stopped = stop.stop and "callback" in r.stop
-                pr = PointResult(p, label, bx, float(allc[ib]) if ib is not None else math.inf,
-                                 int(r.evals), int(r.generations), tuple(r.stop), bm)
-                results.append(pr)
-                if was_stopped:  # its rows are stored; history and best come with the resume
-                    interrupted = True
-                    break
-                hist_row = _write_history(f, hist_row, p, _true_history(r.history, allc))
-                _write_best(f, p, pr)
+            runs = run_together(steps, evaluate)
+            for pt in live:
+                mine = [(i, runs[j]) for j, (q, i) in enumerate(jobs) if q is pt]
+                nrow = pt.row - pt.row0
+                if sum(len(r.archive.costs) for _, r in mine) != nrow:
+                    raise RuntimeError(f"archive rows of {pt.label!r} do not match the runs")
+                _write_archive_meta(f, pt, mine)
+                pr = pt.result(mine, list(stored_metrics))
+                results[pt.index] = pr
+                if stop.stop and any("callback" in r.stop for _, r in mine):
+                    interrupted = True  # rows are stored; history and best come with the resume
+                    continue
+                hist_row = _write_history(f, hist_row, pt, mine)
+                _write_best(f, pt.index, pr)
                 if verbose or bar is None:
                     _say_point(pr, names, o.metric)
+        results = [r for r in results if r is not None]
         if bar is not None:
             bar.close()
             for pr in results:
@@ -461,21 +558,26 @@ def _best_row(costs: np.ndarray):
     return int(np.argmin(np.where(np.isfinite(c), c, np.inf)))
 
 
-def _evaluate(ev, base: dict, names, X: np.ndarray, seed: int, first_row: int, batch: int,
+def _evaluate(ev, base: dict, names, X: np.ndarray, seed: int, rows, batch: int,
               rollout_keys) -> dict[str, np.ndarray]:
-    """Metrics of the rollouts of rows X, in batches of exactly ``batch`` (padded)."""
+    """Metrics of the rollouts of rows X, in batches of exactly ``batch`` (padded).
+
+    ``base`` holds the fixed parameters, a value or one value per row (rows of several outer
+    points share a batch); ``rows`` are the rows' archive indices, which key their rollouts: a
+    resumed run reproduces every rollout exactly, however the rows were batched.
+    """
     k = len(X)
+    rows = np.asarray(rows, dtype=np.int64)
     outs = []
     for s in range(0, k, batch):
         Xi = X[s:s + batch]
         m = len(Xi)
-        pad = np.concatenate([Xi, np.repeat(Xi[-1:], batch - m, axis=0)])
-        flat = {name: np.full(batch, v, np.float32) for name, v in base.items()}
+        take = s + np.minimum(np.arange(batch), m - 1)  # the padding repeats the last row
+        flat = {name: np.broadcast_to(np.asarray(v, np.float32), (k,))[take]
+                for name, v in base.items()}
         for j, name in enumerate(names):
-            flat[name] = pad[:, j].astype(np.float32)
-        # one key per archive row: a resumed run reproduces every rollout exactly
-        rows = first_row + s + np.minimum(np.arange(batch), m - 1)
-        res = ev.evaluate(flat, rollout_keys(seed, rows))
+            flat[name] = X[take, j].astype(np.float32)
+        res = ev.evaluate(flat, rollout_keys(seed, rows[take]))
         outs.append({kk: np.asarray(v)[:m] for kk, v in res.items()})
     from gaitjax.sweep.run import sanitize
 
@@ -497,23 +599,56 @@ def _write_rows(f, r: int, X, costs, p: int, mets: dict) -> None:
     f.flush()
 
 
-def _write_archive_meta(f, rows: slice, archive) -> None:
+def _write_archive_meta(f, pt: "_Point", mine) -> None:
+    """Generation, restart and run index of each of the point's rows (the runs' rows
+    interleave, one segment per round)."""
+    nrow = pt.row - pt.row0
+    gen = np.full(nrow, -1, np.int32)
+    rst = np.full(nrow, -1, np.int32)
+    ins = np.full(nrow, -1, np.int32)
+    for i, r in mine:
+        idx = np.concatenate([np.arange(a, a + k) for a, k in pt.segments[i]]).astype(np.int64) \
+            - pt.row0 if pt.segments[i] else np.zeros(0, np.int64)
+        gen[idx] = np.asarray(r.archive.generation, dtype=np.int32)
+        rst[idx] = np.asarray(r.archive.restart, dtype=np.int32)
+        ins[idx] = i
     A = f["archive"]
-    A["generation"][rows] = np.asarray(archive.generation, dtype=np.int32)
-    A["restart"][rows] = np.asarray(archive.restart, dtype=np.int32)
+    rows = slice(pt.row0, pt.row)
+    A["generation"][rows] = gen
+    A["restart"][rows] = rst
+    if "instance" in A:
+        A["instance"][rows] = ins
     f.flush()
 
 
-def _write_history(f, row: int, p: int, h) -> int:
-    G = len(h.evals)
+def _write_history(f, row: int, pt: "_Point", mine) -> int:
+    """One row per generation of every run of the point, in evaluation order; ``evals`` counts
+    the point's rollouts (all runs) up to that generation, ``best_so_far`` is the point's."""
+    parts = []
+    for i, r in mine:
+        costs = pt.run_costs(i)
+        h = _true_history(r.history, costs)
+        parts.append((i, h, np.asarray(pt.point_evals[i], dtype=np.int64)))
+    inst = np.concatenate([np.full(len(h.evals), i) for i, h, _ in parts])
+    evals = np.concatenate([e for _, _, e in parts])
+    order = np.lexsort((inst, evals))
+    cat = {k: np.concatenate([np.asarray(getattr(h, k)) for _, h, _ in parts])[order]
+           for k in ("restart", "generation", "popsize", "best", "median", "sigma", "mean")}
+    best = cat["best"]
+    G = len(order)
     H = f["history"]
     s = slice(row, row + G)
-    H["point"][s] = p
-    for k in ("restart", "generation", "evals", "popsize"):
-        H[k][s] = np.asarray(getattr(h, k), dtype=np.int64)
-    for k in ("best", "median", "best_so_far", "sigma"):
-        H[k][s] = np.asarray(getattr(h, k), dtype=np.float64)
-    H["mean"][s] = np.asarray(h.mean, dtype=np.float64)
+    H["point"][s] = pt.index
+    H["evals"][s] = evals[order]
+    if "instance" in H:
+        H["instance"][s] = inst[order]
+    for k in ("restart", "generation", "popsize"):
+        H[k][s] = cat[k].astype(np.int64)
+    H["best"][s] = best
+    H["median"][s] = cat["median"]
+    H["best_so_far"][s] = np.minimum.accumulate(best) if G else best
+    H["sigma"][s] = cat["sigma"]
+    H["mean"][s] = cat["mean"].reshape(G, -1)
     f.flush()
     H["done"][s] = 1
     f.flush()
@@ -567,6 +702,7 @@ class OptimizationData:
     generation: np.ndarray
     restart: np.ndarray
     point: np.ndarray
+    instance: np.ndarray  #: the independent run of its point each sample belongs to
     metrics: dict[str, np.ndarray]
     best_x: np.ndarray
     best_cost: np.ndarray
@@ -613,6 +749,8 @@ def load_optimization(path: str) -> OptimizationData:
             x=np.asarray(A["x"][:])[done], cost=np.asarray(A["cost"][:])[done],
             generation=np.asarray(A["generation"][:])[done],
             restart=np.asarray(A["restart"][:])[done], point=np.asarray(A["point"][:])[done],
+            instance=(np.asarray(A["instance"][:])[done] if "instance" in A
+                      else np.zeros(int(done.sum()), np.int32)),
             metrics={k: np.asarray(A["metrics"][k][:])[done] for k in A["metrics"]},
             best_x=np.asarray(f["best"]["x"][:]), best_cost=np.asarray(f["best"]["cost"][:]),
             best_evals=np.asarray(f["best"]["evals"][:]),
@@ -649,7 +787,9 @@ def info_lines(path: str) -> list[str]:
     with h5py.File(path, "r") as f:
         name, robot, gait = (str(f.attrs.get(k, "?")) for k in ("spec_name", "robot", "gait"))
         versions = f.attrs.get("versions", "{}")
-    lines = [f"{path}: optimisation {name} ({robot} / {gait}), {d.method} minimising {d.metric}",
+        runs = int(f.attrs.get("instances", 1))
+    lines = [f"{path}: optimisation {name} ({robot} / {gait}), {d.method} minimising {d.metric}"
+             + (f", {runs} independent runs a point" if runs > 1 else ""),
              "  free: " + ", ".join(f"{n} in [{lo:g}, {hi:g}]{' ' + u if u else ''}"
                                      for n, lo, hi, u in zip(d.free, d.low, d.high, d.units))]
     for p, lab in enumerate(d.labels):

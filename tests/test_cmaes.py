@@ -18,7 +18,7 @@ from hypothesis import given, settings, strategies as st
 
 from gaitjax.errors import UserError
 from gaitjax.optim import (Termination, cmaes, cmaes_default_params, default_popsize, make_box,
-                           minimize, to_geno, to_pheno, x64)
+                           minimize, minimize_many, to_geno, to_pheno, x64)
 from gaitjax.optim.termination import RunMonitor
 from gaitjax.optim.testfunctions import (evals_to_target, pycma_evals_to_target, rastrigin,
                                          rosenbrock, rotated_ellipsoid, sphere)
@@ -185,6 +185,37 @@ def test_vmapped_runs_equal_independent_runs_and_converge():
             assert float(states.best_cost[i]) == pytest.approx(float(singles[i].best_cost),
                                                                rel=1e-9)
         assert np.all(np.asarray(states.best_cost) < 1e-10)
+
+
+def test_runs_driven_together_equal_separate_runs_and_share_each_call():
+    """minimize_many: one cost_fn call per round carries every running optimisation's
+    population, and each run is exactly the run minimize gives alone (own budget, restarts)."""
+    configs = [dict(x0=np.full(3, 2.0), sigma0=0.5, seed=1, max_evals=300),
+               dict(x0=np.full(3, -1.0), sigma0=0.3, seed=2, max_evals=500, restarts="ipop",
+                    ftarget=1e-6),
+               dict(x0=np.full(3, 0.5), sigma0=0.2, seed=3, max_evals=120)]
+    calls = []
+
+    def f(X):
+        calls.append(len(X))
+        return rosenbrock(X)
+
+    together = minimize_many(f, configs)
+    n_calls = len(calls)
+    alone = []
+    for c in configs:
+        kw = dict(c)
+        alone.append(minimize(rosenbrock, kw.pop("x0"), kw.pop("sigma0"), **kw))
+    for a, b in zip(together, alone):
+        np.testing.assert_array_equal(a.archive.samples, b.archive.samples)
+        np.testing.assert_array_equal(a.archive.costs, b.archive.costs)
+        assert a.stop == b.stop and a.evals == b.evals
+    # one call a round: as many calls as the longest run has generations, each carrying the
+    # populations of the runs still going
+    gens = [r.history.popsize for r in alone]
+    assert n_calls == max(len(g) for g in gens)
+    expect = [sum(int(g[t]) for g in gens if t < len(g)) for t in range(n_calls)]
+    assert calls == expect and expect[0] > expect[-1]
 
 
 def test_vmap_over_hyperparameters_and_no_recompile():

@@ -75,6 +75,8 @@ def test_optimisation_spec_parses_with_defaults():
     (FREE, "popsize = 1\n", "'popsize' must be 0"),
     (FREE, "max_evals = 0\n", "'max_evals' must be an integer > 0"),
     (FREE, "tolx = 1\n", "unknown key 'tolx'"),
+    (FREE, "instances = 0\n", "'instances' must be an integer > 0"),
+    (FREE, "max_evals = 10\ninstances = 11\n", "'instances' (11) exceeds 'max_evals' (10)"),
     ("", "max_evals = 5\n", "needs at least one [[free]]"),
 ])
 def test_bad_optimisation_specs_are_refused_in_one_line(free, optimize, words):
@@ -160,6 +162,49 @@ def test_resume_replays_the_stored_generations_bit_identically(optimised, tmp_pa
     # a finished file is left alone
     assert main(["optimize", str(spec), "-o", str(part), "-q"]) == 0
     assert "already complete" in capsys.readouterr().err
+
+
+def test_independent_runs_of_a_point_share_each_batch_and_resume(tmp_path, capsys):
+    """instances = 2: two CMA-ES runs of the point, their populations one batch a round (the
+    rows interleave run by run), the point's budget split, one history row per generation
+    with the point's rollouts; stopped inside a round, the resume reproduces the whole file."""
+    from gaitjax.optimize import load_optimization
+
+    spec = tmp_path / "two.toml"
+    spec.write_text(spec_text(optimize="max_evals = 16\npopsize = 4\ninstances = 2\n"))
+    out = tmp_path / "two.h5"
+    assert main(["optimize", str(spec), "-o", str(out), "-q"]) == 0
+    err = capsys.readouterr().err
+    assert "16 rollouts simulated" in err
+    d = load_optimization(str(out))
+    assert d.complete and len(d.cost) == 16
+    np.testing.assert_array_equal(d.instance, np.repeat([0, 1, 0, 1], 4))
+    np.testing.assert_array_equal(d.generation, np.repeat([0, 0, 1, 1], 4))
+    # the runs have their own seeds: their first populations differ, both start at init
+    first = [d.x[(d.instance == i) & (d.generation == 0)] for i in (0, 1)]
+    assert not np.allclose(first[0], first[1])
+    h = d.history
+    np.testing.assert_array_equal(h["instance"], [0, 1, 0, 1])
+    np.testing.assert_array_equal(h["evals"], [4, 8, 12, 16])
+    assert np.all(np.diff(h["best_so_far"]) <= 0)
+    assert h["best_so_far"][-1] == np.min(d.cost) == d.best_cost[0]
+    # a kill inside the second round: the first run's rows of it stored, the second's not
+    part = tmp_path / "part.h5"
+    shutil.copy(out, part)
+    with h5py.File(part, "r+") as f:
+        done = f["archive/done"][:]
+        done[np.flatnonzero(done)[12:]] = 0
+        f["archive/done"][:] = done
+        f["history/done"][:] = 0
+        f["best/done"][:] = 0
+        f.attrs["complete"] = np.int8(0)
+    assert main(["optimize", str(spec), "-o", str(part), "-q"]) == 0
+    assert "4 rollouts simulated, 12 replayed from the file" in capsys.readouterr().err
+    with h5py.File(out, "r") as a, h5py.File(part, "r") as b:
+        for k in ("x", "cost", "generation", "instance", "done"):
+            np.testing.assert_array_equal(a["archive"][k][:], b["archive"][k][:])
+        for k in ("evals", "instance", "best_so_far"):
+            np.testing.assert_array_equal(a["history"][k][:], b["history"][k][:])
 
 
 def test_a_changed_spec_is_refused_naming_the_difference(optimised, tmp_path, capsys):

@@ -234,6 +234,96 @@ def _evaluate(cost_fn: CostFn, P: np.ndarray, eval_batch: int | None = None) -> 
     return np.where(np.isfinite(out), out, np.inf)
 
 
+def _sent_costs(costs, k: int) -> np.ndarray:
+    """The costs sent into a generator, checked: one per row, non-finite -> +inf."""
+    out = np.asarray(costs, dtype=np.float64).reshape(-1)
+    if out.shape != (k,):
+        raise ValueError(f"expected {k} costs for the {k} rows yielded, got shape "
+                         f"{np.shape(costs)}")
+    return np.where(np.isfinite(out), out, np.inf)
+
+
+def run_steps(steps, evaluate: Callable[[np.ndarray], Any]) -> OptimizeResult:
+    """Drive one optimiser generator (:func:`cmaes_steps`, :func:`nelder_mead_steps`):
+    ``evaluate(P)`` returns the costs of the rows ``P`` it yields."""
+    try:
+        P = next(steps)
+        while True:
+            P = steps.send(evaluate(P))
+    except StopIteration as done:
+        return done.value
+
+
+def run_together(steps: Sequence, evaluate: Callable[[list], Sequence]) -> list[OptimizeResult]:
+    """Drive several optimiser generators in lock step, one evaluation per round for all.
+
+    Each round, every run still going yields its population; ``evaluate(populations, ids)``
+    gets the list of them and the indices (into ``steps``) of the runs they belong to
+    (finished runs are left out) and returns one cost array per population. Runs end independently (own
+    budgets, restarts, tests); the rest go on. Independent CMA-ES runs (several seeds or start
+    points, several outer grid points) so share one batched rollout, which a GPU needs to be
+    used well.
+
+    Returns:
+      one :class:`OptimizeResult` per generator, in the order of ``steps``.
+    """
+    steps = list(steps)
+    results: list[OptimizeResult | None] = [None] * len(steps)
+    pending: dict[int, np.ndarray] = {}
+    for i, g in enumerate(steps):
+        try:
+            pending[i] = next(g)
+        except StopIteration as done:
+            results[i] = done.value
+    while pending:
+        ids = list(pending)
+        pops = [pending[i] for i in ids]
+        out = list(evaluate(pops, ids))
+        if len(out) != len(ids):
+            raise ValueError(f"evaluate returned {len(out)} cost arrays for {len(ids)} populations")
+        for i, c in zip(ids, out):
+            try:
+                pending[i] = steps[i].send(c)
+            except StopIteration as done:
+                results[i] = done.value
+                del pending[i]
+    return results  # type: ignore[return-value]
+
+
+def minimize_many(cost_fn: CostFn, runs: Sequence[Mapping[str, Any]], *,
+                  method: str = "cmaes") -> list[OptimizeResult]:
+    """Several independent optimisations whose populations share one ``cost_fn`` call a round.
+
+    ``runs`` holds one keyword dict per optimisation: ``x0`` and ``sigma0`` (CMA-ES) or ``x0``
+    and ``step`` (Nelder-Mead), plus any option of :func:`cmaes_steps` /
+    :func:`nelder_mead_steps`; give each CMA-ES run its own ``seed``. ``cost_fn`` gets the rows
+    of every running optimisation stacked, ``(sum of k_i, n)``, and returns their costs.
+
+    Example (eight seeds of CMA-ES in one batch per generation)::
+
+        res = minimize_many(f, [dict(x0=np.ones(5), sigma0=0.5, seed=s) for s in range(8)])
+    """
+    if method not in ("cmaes", "nelder_mead", "nelder-mead"):
+        raise UserError(f"method must be 'cmaes' or 'nelder-mead', got {method!r}")
+    if not runs:
+        raise UserError("minimize_many needs at least one run")
+    make = cmaes_steps if method == "cmaes" else nelder_mead_steps
+    steps = []
+    for kw in runs:
+        kw = dict(kw)
+        if method == "cmaes":
+            steps.append(make(kw.pop("x0"), kw.pop("sigma0"), **kw))
+        else:
+            steps.append(make(kw.pop("x0"), kw.pop("step"), **kw))
+
+    def evaluate(pops, ids):
+        sizes = [p.shape[0] for p in pops]
+        costs = _evaluate(cost_fn, np.concatenate(pops)) if sum(sizes) else np.zeros(0)
+        return np.split(costs, np.cumsum(sizes)[:-1])
+
+    return run_together(steps, evaluate)
+
+
 class _Recorder:
     """Accumulates the archive and the history."""
 
@@ -310,17 +400,42 @@ def _precision(precision: str) -> bool:
 # ---------------------------------------------------------------------------------------------
 # CMA-ES
 # ---------------------------------------------------------------------------------------------
-def minimize(cost_fn: CostFn, x0, sigma0, *, bounds=None, names: Sequence[str] | None = None,
-             popsize: int | None = None, active: bool = True, restarts: str | None = None,
-             max_restarts: int = 9, incpopsize: float = 2.0, max_evals: float = math.inf,
-             ftarget: float = -math.inf, timeout: float = math.inf,
-             termination: Termination | None = None, params: Mapping[str, float] | None = None,
-             seed: int = 0, callback: Callable[[GenerationInfo], Any] | None = None,
-             eval_batch: int | None = None, precision: str = "float64") -> OptimizeResult:
+def minimize(cost_fn: CostFn, x0, sigma0, *, eval_batch: int | None = None,
+             **options) -> OptimizeResult:
     """Minimise ``cost_fn`` with CMA-ES, one batched ``cost_fn`` call per generation.
+
+    ``options`` are those of :func:`cmaes_steps` (bounds, popsize, restarts, budget, seed, ...).
 
     Args:
       cost_fn: ``(lambda, n) float64 -> (lambda,)`` costs; non-finite allowed (ranks last).
+      x0, sigma0: see :func:`cmaes_steps`.
+      eval_batch: if set, ``cost_fn`` always receives exactly this many rows (a population is
+        cut into chunks, the last padded with copies of its last row whose costs are dropped:
+        neither archived nor counted). Restarts change lambda; a fixed batch lets a compiled
+        MJX evaluator be reused instead of compiled once per population size.
+
+    Returns:
+      :class:`OptimizeResult` with the archive of every sample.
+    """
+    if eval_batch is not None:
+        eval_batch = _check_count(eval_batch, "eval_batch", 1)
+    steps = cmaes_steps(x0, sigma0, **options)
+    return run_steps(steps, lambda P: _evaluate(cost_fn, P, eval_batch))
+
+
+def cmaes_steps(x0, sigma0, *, bounds=None, names: Sequence[str] | None = None,
+                popsize: int | None = None, active: bool = True, restarts: str | None = None,
+                max_restarts: int = 9, incpopsize: float = 2.0, max_evals: float = math.inf,
+                ftarget: float = -math.inf, timeout: float = math.inf,
+                termination: Termination | None = None, params: Mapping[str, float] | None = None,
+                seed: int = 0, callback: Callable[[GenerationInfo], Any] | None = None,
+                precision: str = "float64"):
+    """CMA-ES as a generator: it yields each generation's population (phenotypes, (lambda, n)
+    float64), is sent back its costs (non-finite allowed: they rank last), and returns the
+    :class:`OptimizeResult`. :func:`minimize` drives one with a cost function; :func:`run_together`
+    drives several at once, so that independent runs share one batched evaluation.
+
+    Args:
       x0: initial mean (n,), inside ``bounds``; or a callable ``rng -> (n,)`` (a
         ``np.random.Generator``) drawn anew for every (re)start.
       sigma0: initial step size, scalar or one per coordinate (n,) (> 0). A good choice is about
@@ -346,14 +461,7 @@ def minimize(cost_fn: CostFn, x0, sigma0, *, bounds=None, names: Sequence[str] |
       params: overrides of scalar CMA-ES hyper-parameters, e.g. ``{"c_1": 0.01}``.
       seed: seeds the JAX sampling key and the restart draws; the same seed gives the same run.
       callback: called with a :class:`GenerationInfo` after every generation; ``True`` stops.
-      eval_batch: if set, ``cost_fn`` always receives exactly this many rows (a population is
-        cut into chunks, the last padded with copies of its last row whose costs are dropped:
-        neither archived nor counted). Restarts change lambda; a fixed batch lets a compiled
-        MJX evaluator be reused instead of compiled once per population size.
       precision: ``"float64"`` (default; see module doc) or ``"float32"``.
-
-    Returns:
-      :class:`OptimizeResult` with the archive of every sample.
 
     Raises:
       UserError: an empty or non-finite ``x0``, ``sigma0 <= 0``, bad bounds (``lo >= hi``),
@@ -375,8 +483,6 @@ def minimize(cost_fn: CostFn, x0, sigma0, *, bounds=None, names: Sequence[str] |
     max_restarts = _check_count(max_restarts, "max_restarts", 0)
     if not incpopsize > 1:
         raise UserError(f"incpopsize must be greater than 1, got {incpopsize!r}")
-    if eval_batch is not None:
-        eval_batch = _check_count(eval_batch, "eval_batch", 1)
     term = Termination() if termination is None else termination
     base_key = jax.random.PRNGKey(int(seed))
     rec = _Recorder(n)
@@ -428,7 +534,7 @@ def minimize(cost_fn: CostFn, x0, sigma0, *, bounds=None, names: Sequence[str] |
                 X = ask(run_key, g, state, p)
                 Xn = np.asarray(X)
             P = _bounds.to_pheno(box, Xn)
-            costs = _evaluate(cost_fn, P, eval_batch)
+            costs = _sent_costs((yield P), P.shape[0])
             rec.samples(P, costs, g, irun)
             with x64(use64):
                 state = tell(state, X, costs, p)
@@ -485,22 +591,44 @@ def minimize(cost_fn: CostFn, x0, sigma0, *, bounds=None, names: Sequence[str] |
 # ---------------------------------------------------------------------------------------------
 # Nelder-Mead
 # ---------------------------------------------------------------------------------------------
-def minimize_nelder_mead(cost_fn: CostFn, x0, step, *, bounds=None,
-                         names: Sequence[str] | None = None, repeats: int = 1,
-                         speculative: bool = True, max_iterations: int | None = None,
-                         max_evals: float = math.inf, ftarget: float = -math.inf,
-                         timeout: float = math.inf, xatol: float = 1e-4, fatol: float = 1e-4,
-                         eval_batch: int | str | None = None,
-                         params: Mapping[str, float] | None = None,
-                         callback: Callable[[GenerationInfo], Any] | None = None,
-                         precision: str = "float64") -> OptimizeResult:
+def minimize_nelder_mead(cost_fn: CostFn, x0, step, *, eval_batch: int | str | None = None,
+                         **options) -> OptimizeResult:
     """Minimise ``cost_fn`` with Nelder-Mead (see :mod:`gaitjax.optim.nelder_mead`).
+
+    ``options`` are those of :func:`nelder_mead_steps` (bounds, repeats, budget, ...).
 
     Args:
       cost_fn: ``(k, n) float64 -> (k,)`` costs; ``k`` is the number of candidates of the step
         (n + 1 for the initial simplex, 1 to 4 per iteration, n for a shrink) times ``repeats``.
         With ``repeats > 1``, a candidate's trials are consecutive rows: give them different
         noise (e.g. different rollout keys).
+      x0, step: see :func:`nelder_mead_steps`.
+      eval_batch: as for :func:`minimize`; ``"auto"`` takes the strategy's static batch
+        (``max(n + 1, 4) * repeats``), so ``cost_fn`` always gets one shape.
+    """
+    if eval_batch == "auto":
+        n = _check_x0(x0).size
+        r = _check_count(options.get("repeats", 1), "repeats (trials per candidate)", 1)
+        eval_batch = _compiled("nelder_mead", n, r, bool(options.get("speculative", True)))[0].batch
+    elif eval_batch is not None:
+        eval_batch = _check_count(eval_batch, "eval_batch", 1)
+    steps = nelder_mead_steps(x0, step, **options)
+    return run_steps(steps, lambda P: _evaluate(cost_fn, P, eval_batch))
+
+
+def nelder_mead_steps(x0, step, *, bounds=None, names: Sequence[str] | None = None,
+                      repeats: int = 1, speculative: bool = True,
+                      max_iterations: int | None = None, max_evals: float = math.inf,
+                      ftarget: float = -math.inf, timeout: float = math.inf,
+                      xatol: float = 1e-4, fatol: float = 1e-4,
+                      params: Mapping[str, float] | None = None,
+                      callback: Callable[[GenerationInfo], Any] | None = None,
+                      precision: str = "float64"):
+    """Nelder-Mead as a generator, like :func:`cmaes_steps`: it yields each step's candidates
+    (phenotypes, ``(k, n)``, possibly ``k = 0``), with a candidate's ``repeats`` trials in
+    consecutive rows, is sent their costs and returns the :class:`OptimizeResult`.
+
+    Args:
       x0: first vertex (n,), inside ``bounds``.
       step: initial simplex edge, scalar or per coordinate (non-zero; its sign is the direction):
         the vertices are ``x0`` and ``x0 + step_i e_i``. Small keeps the search local.
@@ -512,8 +640,6 @@ def minimize_nelder_mead(cost_fn: CostFn, x0, step, *, bounds=None,
       max_evals, ftarget, timeout: global budget, target cost, wall-clock limit (s).
       xatol, fatol: stop when every vertex is within ``xatol`` (max-norm, genotype) of the best
         one and every vertex cost within ``fatol`` of the best cost (scipy's test).
-      eval_batch: as for :func:`minimize`; ``"auto"`` takes the strategy's static batch
-        (``max(n + 1, 4) * repeats``), so ``cost_fn`` always gets one shape.
       params: overrides of ``rho``, ``chi``, ``gamma``, ``sigma``.
       callback: as for :func:`minimize`.
 
@@ -533,10 +659,6 @@ def minimize_nelder_mead(cost_fn: CostFn, x0, step, *, bounds=None,
     r = _check_count(repeats, "repeats (trials per candidate)", 1)
     max_it = 200 * n if max_iterations is None else _check_count(max_iterations, "max_iterations", 1)
     strat, ask, tell, mask = _compiled("nelder_mead", n, r, bool(speculative))
-    if eval_batch == "auto":
-        eval_batch = strat.batch
-    elif eval_batch is not None:
-        eval_batch = _check_count(eval_batch, "eval_batch", 1)
     with x64(use64):
         p = _apply_overrides(strat.default_params(), params)
         state = strat.init(_bounds.to_geno(box, x), st, p)
@@ -550,7 +672,7 @@ def minimize_nelder_mead(cost_fn: CostFn, x0, step, *, bounds=None,
             m = np.asarray(mask(state))
             Xn = np.asarray(X)
         P = _bounds.to_pheno(box, Xn[m])
-        c = _evaluate(cost_fn, P, eval_batch)
+        c = _sent_costs((yield P), P.shape[0])
         full = np.full(Xn.shape[0], np.inf)
         full[m] = c
         rec.samples(P, c, g, 0, track_best=False)  # every trial is archived
@@ -591,5 +713,6 @@ def minimize_nelder_mead(cost_fn: CostFn, x0, step, *, bounds=None,
         history=rec.history(), wall_time=time.monotonic() - t_start, method="nelder_mead")
 
 
-__all__ = ["Archive", "GenerationInfo", "History", "OptimizeResult", "Run", "minimize",
-           "minimize_nelder_mead"]
+__all__ = ["Archive", "GenerationInfo", "History", "OptimizeResult", "Run", "cmaes_steps",
+           "minimize", "minimize_many", "minimize_nelder_mead", "nelder_mead_steps", "run_steps",
+           "run_together"]

@@ -57,6 +57,8 @@ left/right symmetry)::
     generations = 0            # generations per (re)start, after which a restart begins
                                # (CMA-ES; Nelder-Mead: iterations); 0: pycma's / scipy's default
     restart_from = "init"      # CMA-ES restarts start at init, or "random": uniform in the box
+    instances = 1              # independent runs per outer point, evaluated together in one
+                               # batch a round; max_evals is shared between them
 
 Every mistake in a spec raises :class:`~gaitjax.errors.UserError` with a one-line message that
 starts with the file name (``<spec>`` for text without a file).
@@ -95,7 +97,7 @@ RESTARTS = ("none", "ipop", "bipop")
 #: simplex edge, as a fraction of each free range; the RHex seed starts Nelder-Mead small).
 OPTIMIZE_DEFAULTS = {"method": "cmaes", "metric": "cot", "sigma0": 0.25, "max_evals": 1000,
                      "popsize": 0, "restarts": "none", "repeats": 1, "timeout": 0.0,
-                     "generations": 0, "restart_from": "init"}
+                     "generations": 0, "restart_from": "init", "instances": 1}
 
 _MAX_SEED = 2**32  # seeds feed jax.random.key, which takes a 32-bit seed in default (x32) mode
 
@@ -209,9 +211,12 @@ class Optimize:
     timeout: float = 0.0
     generations: int = 0
     restart_from: str = "init"
+    instances: int = 1
 
     def content(self) -> dict:
-        return {k: getattr(self, k) for k in OPTIMIZE_DEFAULTS}
+        # ``instances`` only where set: files of specs written before it existed keep their hash
+        return {k: getattr(self, k) for k in OPTIMIZE_DEFAULTS
+                if k != "instances" or self.instances != 1}
 
 
 @dataclass(frozen=True, eq=False)
@@ -582,12 +587,17 @@ def _parse_optimize(table, params: ParamSet, fail) -> Optimize:
     popsize = number("popsize", 0, integer=True, strict=False)
     if popsize == 1:
         fail("[optimize]: 'popsize' must be 0 (default) or at least 2, got 1")
+    max_evals = number("max_evals", 0, integer=True)
+    instances = number("instances", 0, integer=True)
+    if instances > max_evals:
+        fail(f"[optimize]: 'instances' ({instances}) exceeds 'max_evals' ({max_evals}): "
+             "each run needs rollouts of its own")
     return Optimize(method=v["method"], metric=v["metric"], sigma0=sigma0,
-                    max_evals=number("max_evals", 0, integer=True), popsize=popsize,
+                    max_evals=max_evals, popsize=popsize,
                     restarts=v["restarts"], repeats=number("repeats", 0, integer=True),
                     timeout=number("timeout", 0.0, strict=False),
                     generations=number("generations", 0, integer=True, strict=False),
-                    restart_from=v["restart_from"])
+                    restart_from=v["restart_from"], instances=instances)
 
 
 def _choose(doc: dict, key: str, valid: list[str], fail) -> str:
