@@ -19,6 +19,30 @@ def dataset(g, name: str, values, compression=None):
     return g.create_dataset(name, data=v, compression=compression)
 
 
+def strict_json(obj) -> str:
+    """``obj`` as strict JSON: NaN and infinities (a metric of no finite trial) become null,
+    which every JSON reader accepts (``json.dumps`` would write the non-standard ``NaN``)."""
+    import json
+    import math
+
+    def clean(x):
+        if isinstance(x, dict):
+            return {str(k): clean(v) for k, v in x.items()}
+        if isinstance(x, (list, tuple)):
+            return [clean(v) for v in x]
+        if isinstance(x, np.ndarray):
+            return clean(x.tolist())
+        if isinstance(x, (np.floating, float)):
+            return float(x) if math.isfinite(float(x)) else None
+        if isinstance(x, np.integer):
+            return int(x)
+        if isinstance(x, np.bool_):
+            return bool(x)
+        return x
+
+    return json.dumps(clean(obj), allow_nan=False)
+
+
 def set_attrs(d, attrs) -> None:
     for k, a in attrs.items():
         if a is not None:

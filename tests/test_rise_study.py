@@ -29,6 +29,17 @@ def _extras_from_samples(samples):
     return {"hist": hist, "n": n, "sum": s, "sumsq": ss, "lo": lo, "hi": hi}
 
 
+
+def test_study_summaries_are_strict_json():
+    """A summary with a metric of no finite trial is written as null, not NaN (strict readers
+    reject NaN), and numpy scalars come out as plain numbers."""
+    from gaitjax.netcdf import strict_json
+
+    text = strict_json({75.0: {"cot": float("nan"), "speed": np.float32(0.5),
+                               "runs": [np.int64(3), float("inf")], "ok": np.bool_(True)}})
+    assert json.loads(text, parse_constant=lambda c: pytest.fail(f"non-strict {c}")) == \
+        {"75.0": {"cot": None, "speed": 0.5, "runs": [3, None], "ok": True}}
+
 def test_pooled_statistics_match_numpy():
     rng = np.random.default_rng(1)
     samples = {}

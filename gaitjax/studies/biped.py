@@ -189,7 +189,7 @@ def write_group(h5, name, res, labels, summary, label_names=None, attrs=None):
             spec = specs.get(k)
             netcdf.variable(g, k, v, (row,), units=spec.unit if spec else None,
                     description=spec.doc if spec else None, coordinates=coords)
-    g.attrs["summary"] = json.dumps(summary)
+    g.attrs["summary"] = netcdf.strict_json(summary)
     for k, v in (attrs or {}).items():
         g.attrs[k] = v
 

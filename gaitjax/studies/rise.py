@@ -191,7 +191,7 @@ def write_h5(path: str, results) -> None:
         f.attrs["description"] = ("RiSE feedforward pentapod vs feedback behaviour: traction force profiles by "
                                   "leg phase (Figs. 8-9), climb progress and falls, randomised trials")
         f.attrs["settings"] = json.dumps(results["settings"])
-        f.attrs["summary"] = json.dumps({str(k): v for k, v in results["summary"].items()})
+        f.attrs["summary"] = netcdf.strict_json(results["summary"])
         netcdf.scale(f, "phase_edges", edges, units="turn",
                   description="leg phase psi_i = phi - rho_i bin edges (0 = start of stance)")
         f.attrs["force_hist_range_N"] = FORCE_RANGE
@@ -206,7 +206,7 @@ def write_h5(path: str, results) -> None:
         for w, per in results["walls"].items():
             g = f.create_group(f"wall_{w:g}deg")
             g.attrs["wall_angle_deg"] = w
-            g.attrs["summary"] = json.dumps(results["summary"][w])
+            g.attrs["summary"] = netcdf.strict_json(results["summary"][w])
             for name, r in per.items():
                 h = g.create_group(name)
                 n = len(next(iter(r["metrics"].values())))
