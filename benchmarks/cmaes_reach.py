@@ -15,11 +15,13 @@ The rollouts a group used until its first hit are about K times the hitting run'
 (the K runs go in lock step with equal populations); they are given as ``~K*e``.
 
 usage: python benchmarks/cmaes_reach.py RUNS.h5 --grid GRID.h5 [--budget 3000] [--k 1,2,4,6,8]
+       [--json OUT.json]   (per point: the grid's best, each run's best and first hit)
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import sys
@@ -53,7 +55,9 @@ def main(argv=None) -> int:
     ap.add_argument("--grid", required=True)
     ap.add_argument("--budget", type=int, default=3000, help="rollouts per point (default 3000)")
     ap.add_argument("--k", default="1,2,3,4,6,8", help="runs the budget is split over")
+    ap.add_argument("--json", help="write each run's best and first hit here")
     a = ap.parse_args(argv)
+    dump = {}
     d = load_optimization(a.runs)
     minima = panel_minima(a.grid, metric=d.metric, x=d.free[0], y=d.free[1] if len(d.free) > 1 else None)
     for pm in minima:
@@ -67,6 +71,9 @@ def main(argv=None) -> int:
         hit, n = first_hits(cost, inst, T)
         R = len(hit)
         best = np.array([np.min(cost[inst == i]) for i in np.unique(inst)])
+        dump[head] = {"grid_best": T, "run_rollouts": n.tolist(),
+                      "run_best": [float(b) if np.isfinite(b) else None for b in best],
+                      "first_hit": [int(h) if np.isfinite(h) else None for h in hit]}
         print(f"{head}: grid best {T:.4g}; {R} runs of {int(np.median(n))} rollouts each "
               f"({int(np.isfinite(best).sum())} with a finite best; median best "
               f"{np.median(best):.4g}, lowest {np.min(best):.4g})")
@@ -86,6 +93,9 @@ def main(argv=None) -> int:
                         if won else "")
             print(f"  K={K} x {b}: per-run rate {p_run:.2f}, 1-(1-p)^K = {1 - (1 - p_run) ** K:.2f};"
                   f" disjoint groups {len(won)} of {G}{cost_txt}")
+    if a.json:
+        with open(a.json, "w") as fh:
+            json.dump(dump, fh, indent=1)
     return 0
 
 
