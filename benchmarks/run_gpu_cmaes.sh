@@ -56,7 +56,8 @@ nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader 2>
 
 many_spec() {  # many_spec OUT.toml ["key = value; key = value"]: the CMA-ES spec with RUNS runs
   # of PER_RUN rollouts each and the given lines replaced in place (appended if absent)
-  sed -E "s/^max_evals = [0-9]+.*/max_evals = $((RUNS * PER_RUN))/" "$SPEC" >"$1"
+  sed -E -e "s/^max_evals = [0-9]+.*/max_evals = $((RUNS * PER_RUN))/" -e "/^instances *=/d" \
+      -e '/^ +# (symmetric panel|often misses)/d' "$SPEC" >"$1"
   echo "instances = $RUNS" >>"$1"
   local IFS=';' line key
   for line in ${2:-}; do
