@@ -654,7 +654,8 @@ def make_samples_figure(path, heatmap=None, x: str | None = None, y: str | None 
         cb.set_label(f"{d.method} generation")
         cb.ax.yaxis.set_major_locator(mticker.MaxNLocator(integer=True))
     handles = [Line2D([], [], ls="none", marker="o", ms=5, mfc="#f0a030", mec="black",
-                      label=f"{d.method} samples ({len(d.cost)})"),
+                      label=f"{d.method} samples ({len(d.cost)}"
+                            f"{' in all panels' if len(panels) > 1 else ''})"),
                Line2D([], [], ls="none", marker="D", ms=7, mfc="white", mec="black",
                       label="optimiser best")]
     if (~np.isfinite(d.cost)).any():
