@@ -30,22 +30,16 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
-from gaitjax.optimize import load_optimization, match_point  # noqa: E402
+from gaitjax.optimize import evals_to_reach, load_optimization, match_point  # noqa: E402
 from gaitjax.plot import panel_minima  # noqa: E402
 
 
-def first_hits(cost: np.ndarray, instance: np.ndarray, target: float) -> tuple[np.ndarray, np.ndarray]:
-    """Per run: its own evaluation count at the first cost <= target (inf if never) and its
-    number of rows."""
-    runs = np.unique(instance)
-    hit = np.full(len(runs), math.inf)
-    n = np.zeros(len(runs), int)
-    for j, i in enumerate(runs):
-        c = cost[instance == i]
-        n[j] = len(c)
-        k = np.flatnonzero(np.isfinite(c) & (c <= target))
-        if k.size:
-            hit[j] = k[0] + 1
+def first_hits(d, p: int, target: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per run of point ``p``: its own evaluation count at the first cost <= target (inf if
+    never) and its number of rows."""
+    runs = np.unique(d.instance[d.point == p])
+    hit = np.array([evals_to_reach(d, p, target, instance=int(i)) or math.inf for i in runs])
+    n = np.array([int(((d.point == p) & (d.instance == i)).sum()) for i in runs])
     return hit, n
 
 
@@ -68,7 +62,7 @@ def main(argv=None) -> int:
         sel = d.point == p
         cost, inst = d.cost[sel], d.instance[sel]
         T = float(pm.value)
-        hit, n = first_hits(cost, inst, T)
+        hit, n = first_hits(d, p, T)
         R = len(hit)
         best = np.array([np.min(cost[inst == i]) for i in np.unique(inst)])
         dump[head] = {"grid_best": T, "run_rollouts": n.tolist(),

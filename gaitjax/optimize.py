@@ -112,39 +112,32 @@ def _start(x0: np.ndarray, lo: np.ndarray, span: np.ndarray, instance: int, rest
 
 
 class _Point:
-    """The bookkeeping of one outer point's optimisation: its archive rows (runs interleave,
-    one segment per round), what each run evaluated, and its best so far."""
+    """The bookkeeping of one outer point's optimisation: what each of its runs evaluated, one
+    segment of archive rows a round (the runs' rows interleave), and its best so far."""
 
-    def __init__(self, index: int, label: str, base: dict, row0: int, runs: int):
+    def __init__(self, index: int, label: str, base: dict, row0: int):
         self.index, self.label, self.base, self.row0 = index, label, base, row0
         self.row = row0
         self.best = math.inf
         self.gen = 0
-        self.segments: list[list[tuple[int, int]]] = [[] for _ in range(runs)]
-        self.point_evals: list[list[int]] = [[] for _ in range(runs)]
-        self._costs: list[list[np.ndarray]] = [[] for _ in range(runs)]
-        self._rows: list[tuple[int, np.ndarray, np.ndarray, dict]] = []
+        self.segments: list[tuple[int, int, np.ndarray, np.ndarray, dict]] = []  # i, r, X, c, mets
 
     def add(self, i: int, r: int, X: np.ndarray, costs: np.ndarray, mets: dict) -> None:
-        k = len(X)
-        self.segments[i].append((r, k))
-        self.point_evals[i].append(r + k - self.row0)
-        self._costs[i].append(costs)
-        self._rows.append((r, X, costs, mets))
+        self.segments.append((i, r, X, costs, mets))
         fin = costs[np.isfinite(costs)]
         if fin.size:
             self.best = min(self.best, float(fin.min()))
 
-    def run_costs(self, i: int) -> np.ndarray:
-        return np.concatenate(self._costs[i]) if self._costs[i] else np.zeros(0)
+    def of_run(self, i: int) -> list[tuple[int, int, np.ndarray, np.ndarray, dict]]:
+        return [sg for sg in self.segments if sg[0] == i]
 
     def result(self, mine, metric_names) -> PointResult:
-        rows = sorted(self._rows, key=lambda t: t[0])
-        allc = np.concatenate([t[2] for t in rows]) if rows else np.zeros(0)
+        rows = sorted(self.segments, key=lambda sg: sg[1])  # archive order
+        allc = np.concatenate([sg[3] for sg in rows]) if rows else np.zeros(0)
         ib = _best_row(allc)
         if ib is not None:
-            allx = np.concatenate([t[1] for t in rows])
-            bm = {k: np.concatenate([t[3][k] for t in rows])[ib] for k in metric_names}
+            allx = np.concatenate([sg[2] for sg in rows])
+            bm = {k: np.concatenate([sg[4][k] for sg in rows])[ib] for k in metric_names}
             x, cost = allx[ib], float(allc[ib])
         else:
             bm, x, cost = {}, np.asarray(mine[0][1].x), math.inf
@@ -367,7 +360,7 @@ def run_optimize(spec: Spec, out: str, *, overwrite: bool = False, progress: boo
         best_done = np.asarray(f["best"]["done"][:], bool)
 
         counters = {"computed": 0, "replayed": 0, "evaluated": 0}
-        results: list[PointResult | None] = [None] * len(pts)
+        results: list = [None] * len(pts)  # every point gets its PointResult below
         interrupted = False
         bar = None
         if progress and not verbose:
@@ -380,13 +373,14 @@ def run_optimize(spec: Spec, out: str, *, overwrite: bool = False, progress: boo
         with _StopFlag("the generation in flight") as stop:
             # every point not finished by an earlier run, each with its K independent runs
             live: list[_Point] = []
+            stored = _read_points(f, pts) if best_done.any() else []
             for p, (label, point_vals) in enumerate(pts):
                 if best_done[p]:  # finished by an earlier run of this command
-                    results[p] = _read_points(f, pts)[p]
+                    results[p] = stored[p]
                     if bar is not None:
                         bar.update(min(o.max_evals, results[p].evals))
                     continue
-                live.append(_Point(p, label, {**spec.fixed, **point_vals}, p * cap, K))
+                live.append(_Point(p, label, {**spec.fixed, **point_vals}, p * cap))
             jobs: list[tuple[_Point, int]] = [(pt, i) for pt in live for i in range(K)]
             # one compiled batch for every round: the first round's rows (all runs' first
             # populations), at most the device's cap; larger rounds are cut into batches
@@ -420,7 +414,7 @@ def run_optimize(spec: Spec, out: str, *, overwrite: bool = False, progress: boo
                         seed=instance_seed(spec.seed, pt.index, i),
                         termination=Termination(max_generations=o.generations or None), **common))
                 else:
-                    x_i = x0 if i == 0 else _start(x0, lo, span, i, "random")(
+                    x_i = _start(x0, lo, span, i, "random")(
                         np.random.default_rng(instance_seed(spec.seed, pt.index, i)))
                     steps.append(nelder_mead_steps(x_i, o.sigma0 * span, repeats=o.repeats,
                                                    max_iterations=o.generations or None,
@@ -429,7 +423,7 @@ def run_optimize(spec: Spec, out: str, *, overwrite: bool = False, progress: boo
             def evaluate(pops, ids):
                 """One round: every running optimisation's population, in one batched rollout
                 (rows already stored by an earlier run are served from the file)."""
-                segs = []  # (job, first row, X, replayed)
+                segs = []  # (job, first row, X, replayed); an empty population counts as stored
                 for X, j in zip(pops, ids):
                     pt, i = jobs[j]
                     X = np.asarray(X, dtype=np.float64)
@@ -437,7 +431,7 @@ def run_optimize(spec: Spec, out: str, *, overwrite: bool = False, progress: boo
                     r = pt.row
                     if r + k > pt.row0 + cap:
                         raise RuntimeError("archive capacity exceeded")  # guarded by max_evals
-                    replay = k > 0 and bool(done_rows[r:r + k].all())
+                    replay = bool(done_rows[r:r + k].all())
                     if replay and not np.allclose(stored_x[r:r + k], X, rtol=1e-9, atol=1e-12):
                         raise UserError(
                             f"{out}: cannot resume: the optimiser's replay differs from the "
@@ -445,13 +439,13 @@ def run_optimize(spec: Spec, out: str, *, overwrite: bool = False, progress: boo
                             "package versions?); use --overwrite to start again")
                     segs.append((j, r, X, replay))
                     pt.row = r + k
-                todo = [sg for sg in segs if not sg[3] and len(sg[2])]
+                todo = [sg for sg in segs if not sg[3]]
                 if todo:
                     Xs = np.concatenate([sg[2] for sg in todo])
                     rows = np.concatenate([np.arange(sg[1], sg[1] + len(sg[2])) for sg in todo])
                     base = {name: np.concatenate([np.full(len(sg[2]), jobs[sg[0]][0].base[name])
                                                   for sg in todo])
-                            for name in live[0].base} if live else {}
+                            for name in live[0].base}
                     mets_all = _evaluate(ev, base, names, Xs, spec.seed, rows, batch, rollout_keys)
                     counters["computed"] += len(Xs)
                     counters["evaluated"] += int(math.ceil(len(Xs) / batch) * batch)
@@ -464,15 +458,12 @@ def run_optimize(spec: Spec, out: str, *, overwrite: bool = False, progress: boo
                         costs = stored_cost[r:r + k]
                         mets = {m: v[r:r + k] for m, v in stored_metrics.items()}
                         counters["replayed"] += k
-                    elif k:
+                    else:
                         mets = {m: v[computed_at:computed_at + k] for m, v in mets_all.items()}
                         computed_at += k
                         c = np.asarray(mets[o.metric], dtype=np.float64)
                         costs = np.where(np.isfinite(c), c, np.inf)
                         _write_rows(f, r, X, costs, pt.index, mets)
-                    else:
-                        costs = np.zeros(0)
-                        mets = {m: v[r:r] for m, v in stored_metrics.items()}
                     pt.add(i, r, X, costs, mets)
                     if bar is not None:
                         bar.update(k)
@@ -495,7 +486,6 @@ def run_optimize(spec: Spec, out: str, *, overwrite: bool = False, progress: boo
                 _write_best(f, pt.index, pr)
                 if verbose or bar is None:
                     _say_point(pr, names, o.metric)
-        results = [r for r in results if r is not None]
         if bar is not None:
             bar.close()
             for pr in results:
@@ -603,21 +593,17 @@ def _write_archive_meta(f, pt: "_Point", mine) -> None:
     """Generation, restart and run index of each of the point's rows (the runs' rows
     interleave, one segment per round)."""
     nrow = pt.row - pt.row0
-    gen = np.full(nrow, -1, np.int32)
-    rst = np.full(nrow, -1, np.int32)
-    ins = np.full(nrow, -1, np.int32)
+    cols = {k: np.full(nrow, -1, np.int32) for k in ("generation", "restart", "instance")}
     for i, r in mine:
-        idx = np.concatenate([np.arange(a, a + k) for a, k in pt.segments[i]]).astype(np.int64) \
-            - pt.row0 if pt.segments[i] else np.zeros(0, np.int64)
-        gen[idx] = np.asarray(r.archive.generation, dtype=np.int32)
-        rst[idx] = np.asarray(r.archive.restart, dtype=np.int32)
-        ins[idx] = i
+        idx = np.concatenate([np.arange(sg[1], sg[1] + len(sg[2])) for sg in pt.of_run(i)]
+                             + [np.zeros(0, np.int64)]) - pt.row0
+        cols["generation"][idx] = r.archive.generation
+        cols["restart"][idx] = r.archive.restart
+        cols["instance"][idx] = i
     A = f["archive"]
-    rows = slice(pt.row0, pt.row)
-    A["generation"][rows] = gen
-    A["restart"][rows] = rst
-    if "instance" in A:
-        A["instance"][rows] = ins
+    for k, v in cols.items():
+        if k in A:  # files of an older version have no "instance"
+            A[k][pt.row0:pt.row] = v
     f.flush()
 
 
@@ -626,9 +612,10 @@ def _write_history(f, row: int, pt: "_Point", mine) -> int:
     the point's rollouts (all runs) up to that generation, ``best_so_far`` is the point's."""
     parts = []
     for i, r in mine:
-        costs = pt.run_costs(i)
-        h = _true_history(r.history, costs)
-        parts.append((i, h, np.asarray(pt.point_evals[i], dtype=np.int64)))
+        segs = pt.of_run(i)
+        costs = np.concatenate([sg[3] for sg in segs] + [np.zeros(0)])
+        evals = np.array([sg[1] + len(sg[2]) - pt.row0 for sg in segs], dtype=np.int64)
+        parts.append((i, _true_history(r.history, costs), evals))
     inst = np.concatenate([np.full(len(h.evals), i) for i, h, _ in parts])
     evals = np.concatenate([e for _, _, e in parts])
     order = np.lexsort((inst, evals))
@@ -646,9 +633,9 @@ def _write_history(f, row: int, pt: "_Point", mine) -> int:
         H[k][s] = cat[k].astype(np.int64)
     H["best"][s] = best
     H["median"][s] = cat["median"]
-    H["best_so_far"][s] = np.minimum.accumulate(best) if G else best
+    H["best_so_far"][s] = np.minimum.accumulate(best)
     H["sigma"][s] = cat["sigma"]
-    H["mean"][s] = cat["mean"].reshape(G, -1)
+    H["mean"][s] = cat["mean"]
     f.flush()
     H["done"][s] = 1
     f.flush()
@@ -759,10 +746,14 @@ def load_optimization(path: str) -> OptimizationData:
             complete=bool(int(f.attrs["complete"])))
 
 
-def evals_to_reach(d: OptimizationData, point: int, target: float) -> int | None:
-    """Rollouts the optimisation of ``point`` used until its first cost <= ``target`` (None if
-    it never got there)."""
-    c = d.cost[d.point == point]
+def evals_to_reach(d: OptimizationData, point: int, target: float,
+                   instance: int | None = None) -> int | None:
+    """Rollouts the optimisation of ``point`` (or only its run ``instance``, counting that run's
+    own rollouts) used until its first cost <= ``target`` (None if it never got there)."""
+    sel = d.point == point
+    if instance is not None:
+        sel &= d.instance == instance
+    c = d.cost[sel]
     hit = np.flatnonzero(np.isfinite(c) & (c <= target))
     return int(hit[0]) + 1 if hit.size else None
 

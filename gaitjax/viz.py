@@ -30,8 +30,8 @@ with its seam where the gait has no PLH vertex, away from the stances (:func:`to
 Videos are rendered by MuJoCo's offscreen renderer from the recorded joint positions, with a
 camera that tracks the robot's base. It needs an OpenGL context without a display: EGL (a GPU
 driver, or Debian's ``libegl1`` + ``libegl-mesa0`` on a CPU) or OSMesa (``libosmesa6``),
-chosen by ``MUJOCO_GL`` (``import gaitjax`` picks EGL, else OSMesa, where none is set). GIFs are written with Pillow; MP4 needs the
-``video`` extra (imageio and imageio-ffmpeg).
+chosen by ``MUJOCO_GL`` (``import gaitjax`` picks EGL, else OSMesa, where none is set). GIFs
+are written with Pillow; MP4 needs the ``video`` extra (imageio and imageio-ffmpeg).
 """
 
 from __future__ import annotations

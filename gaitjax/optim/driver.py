@@ -216,7 +216,8 @@ def _call(cost_fn: CostFn, P: np.ndarray) -> np.ndarray:
 
 
 def _evaluate(cost_fn: CostFn, P: np.ndarray, eval_batch: int | None = None) -> np.ndarray:
-    """Costs of the rows of ``P`` (non-finite -> +inf). With ``eval_batch``, ``cost_fn`` always
+    """Costs of the rows of ``P`` (as ``cost_fn`` gives them; the generator that receives them
+    turns non-finite ones into +inf, :func:`_sent_costs`). With ``eval_batch``, ``cost_fn`` always
     gets exactly that many rows: ``P`` is cut into chunks and the last one is padded with copies
     of its last row, whose costs are dropped."""
     k = P.shape[0]
@@ -231,7 +232,7 @@ def _evaluate(cost_fn: CostFn, P: np.ndarray, eval_batch: int | None = None) -> 
                 chunk = np.concatenate([chunk, np.repeat(chunk[-1:], eval_batch - m, axis=0)])
             parts.append(_call(cost_fn, chunk)[:m])
         out = np.concatenate(parts)
-    return np.where(np.isfinite(out), out, np.inf)
+    return out
 
 
 def _sent_costs(costs, k: int) -> np.ndarray:
@@ -246,12 +247,7 @@ def _sent_costs(costs, k: int) -> np.ndarray:
 def run_steps(steps, evaluate: Callable[[np.ndarray], Any]) -> OptimizeResult:
     """Drive one optimiser generator (:func:`cmaes_steps`, :func:`nelder_mead_steps`):
     ``evaluate(P)`` returns the costs of the rows ``P`` it yields."""
-    try:
-        P = next(steps)
-        while True:
-            P = steps.send(evaluate(P))
-    except StopIteration as done:
-        return done.value
+    return run_together([steps], lambda pops, ids: [evaluate(pops[0])])[0]
 
 
 def run_together(steps: Sequence, evaluate: Callable[[list], Sequence]) -> list[OptimizeResult]:
@@ -307,19 +303,16 @@ def minimize_many(cost_fn: CostFn, runs: Sequence[Mapping[str, Any]], *,
         raise UserError(f"method must be 'cmaes' or 'nelder-mead', got {method!r}")
     if not runs:
         raise UserError("minimize_many needs at least one run")
-    make = cmaes_steps if method == "cmaes" else nelder_mead_steps
     steps = []
     for kw in runs:
         kw = dict(kw)
-        if method == "cmaes":
-            steps.append(make(kw.pop("x0"), kw.pop("sigma0"), **kw))
-        else:
-            steps.append(make(kw.pop("x0"), kw.pop("step"), **kw))
+        x0 = kw.pop("x0")
+        steps.append(cmaes_steps(x0, kw.pop("sigma0"), **kw) if method == "cmaes"
+                     else nelder_mead_steps(x0, kw.pop("step"), **kw))
 
     def evaluate(pops, ids):
-        sizes = [p.shape[0] for p in pops]
-        costs = _evaluate(cost_fn, np.concatenate(pops)) if sum(sizes) else np.zeros(0)
-        return np.split(costs, np.cumsum(sizes)[:-1])
+        costs = _evaluate(cost_fn, np.concatenate(pops))
+        return np.split(costs, np.cumsum([len(p) for p in pops])[:-1])
 
     return run_together(steps, evaluate)
 
