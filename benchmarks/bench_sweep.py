@@ -10,7 +10,7 @@ Four measurements, each printed as one JSON line when it completes and collected
            open-loop the torques that gaitjax applied in a few recorded closed-loop rollouts
            (Evaluator.record), tiled to ``--cpu-batch`` rollouts, same initial states.
   gaitjax  the full Evaluator rollout (ellipse trot gait + PID servo + on-line metrics) of the
-           Minitaur, jit(vmap(Evaluator._run)), at each batch of ``--batches``.
+           Minitaur, jit(vmap(Evaluator.run)), at each batch of ``--batches``.
   bare     the same mjx.Model stepped by a bare jit(vmap(lax.scan(mjx.step))) with a fixed ctrl,
            nothing carried but mjx.Data, same standing pose and initial velocities, same batches.
 
@@ -285,10 +285,10 @@ class Setup:
         self.bare_ctrl = args.bare_ctrl
         self.replay_ctrl = None  # (n_steps, nu) recorded torques of one gaitjax rollout
         self.n_steps = self.ev.n_steps
-        self.dtype = self.ev._d0.qpos.dtype
+        self.dtype = self.ev.dtype
         self.seed = args.seed
         ev = self.ev
-        self.gaitjax_fn = jax.jit(jax.vmap(functools.partial(ev._run, record=False)))
+        self.gaitjax_fn = jax.jit(jax.vmap(functools.partial(ev.run, record=False)))
         self.hold_ctrl = np.zeros(ev.robot.nu, np.float32)  # replaced by the recorded mean torque
         self.hold_ctrl_source = "zero"
         self.record_s = None
@@ -307,12 +307,12 @@ class Setup:
         return (self.ev.full_params(self.flat_params(B), B), self.keys(B))
 
     def init_qvel(self, keys):
-        """The initial velocities of Evaluator._run, from the same keys (B, nv)."""
+        """The initial velocities of Evaluator.run, from the same keys (B, nv)."""
         jax, jnp, ev = self.jax, self.jnp, self.ev
 
         def one(key):
             k_init, _ = jax.random.split(key)
-            return jnp.zeros_like(ev._d0.qvel).at[:6].set(
+            return jnp.zeros_like(ev.d0.qvel).at[:6].set(
                 self.R.INIT_NOISE * jax.random.normal(k_init, (6,), self.dtype))
 
         return jax.jit(jax.vmap(one))(keys)
@@ -322,7 +322,7 @@ class Setup:
         from mujoco import mjx
 
         jax, ev = self.jax, self.ev
-        mx, d0, qpos0 = ev.mx, ev._d0, ev._qpos0
+        mx, d0, qpos0 = ev.mx, ev.d0, ev.qpos0
 
         # every rollout steps through the same control sequence (bare_inputs): nothing but
         # mjx.Data is carried

@@ -91,11 +91,11 @@ def _grad_fn(ev, names: tuple, metric: str):
 
     specs = [s.name for s in ev.param_set.specs]
     pos = [specs.index(n) for n in names]
-    dtype = ev._d0.qpos.dtype
+    dtype = ev.dtype
 
     def one(x, key, base):
         vec = base.astype(dtype).at[np.array(pos)].set(x.astype(dtype))
-        c = ev._run(nest({n: vec[i] for i, n in enumerate(specs)}), key, record=False)[metric]
+        c = ev.run(nest({n: vec[i] for i, n in enumerate(specs)}), key, record=False)[metric]
         return c, c
 
     def per_seed(x, key, base):

@@ -81,13 +81,15 @@ class Evaluator:
         # when several processes share a sweep (jax.distributed), and is not addressable here
         dev = jax.local_devices()[0]
         self.mx = mjx.put_model(m, device=dev)
-        self._d0 = mjx.make_data(self.mx, device=dev)
-        self._qpos0 = jnp.asarray(robot.stand_qpos(), dtype=self._d0.qpos.dtype)
-        q = self._qpos0[3:7]
+        self.d0 = mjx.make_data(self.mx, device=dev)
+        self.qpos0 = jnp.asarray(robot.stand_qpos(), dtype=self.d0.qpos.dtype)
+        q = self.qpos0[3:7]
         yaw = math.atan2(2 * (q[0] * q[3] + q[1] * q[2]), 1 - 2 * (q[2] ** 2 + q[3] ** 2))
-        self._heading = jnp.array([math.cos(yaw), math.sin(yaw)], dtype=self._d0.qpos.dtype)
-        self._batched = jax.jit(jax.vmap(functools.partial(self._run, record=False)))
-        self._record = jax.jit(jax.vmap(functools.partial(self._run, record=True)))
+        self._heading = jnp.array([math.cos(yaw), math.sin(yaw)], dtype=self.d0.qpos.dtype)
+        self.dtype = self.d0.qpos.dtype
+        #: jit(vmap(run)): nested parameter pytree of (B,) arrays and keys (B, 2) -> metrics (B,)
+        self.batched = jax.jit(jax.vmap(functools.partial(self.run, record=False)))
+        self._record = jax.jit(jax.vmap(functools.partial(self.run, record=True)))
 
     # ---- the pure rollout -------------------------------------------------------------
     def _start(self, params, key):
@@ -97,20 +99,20 @@ class Evaluator:
         mx = self.mx
         for mp in self.robot.model_params:
             mx = mp.apply(mx, params[mp.spec.component][mp.spec.leaf])
-        dtype = self._d0.qpos.dtype
+        dtype = self.d0.qpos.dtype
         k_init, k_gait = jax.random.split(key)
-        qvel = jnp.zeros_like(self._d0.qvel).at[:6].set(
+        qvel = jnp.zeros_like(self.d0.qvel).at[:6].set(
             INIT_NOISE * jax.random.normal(k_init, (6,), dtype))
         return mx, jnp.sum(mx.body_mass), qvel, k_gait
 
-    def _run(self, params, key, record: bool):
+    def run(self, params, key, record: bool = False):
         robot, gait = self.robot, self.gait
         mx, mass, qvel, k_gait = self._start(params, key)
-        dtype = self._d0.qpos.dtype
-        d = self._d0.replace(qpos=self._qpos0, qvel=qvel)
+        dtype = self.d0.qpos.dtype
+        d = self.d0.replace(qpos=self.qpos0, qvel=qvel)
         gstate = gait.init(params[gait.name], k_gait)
         sstate = servo_init(robot.nu, dtype)
-        acc = M.acc_init(self._qpos0[:3], dtype)
+        acc = M.acc_init(self.qpos0[:3], dtype)
         aq, av = jnp.asarray(robot.act_qpos), jnp.asarray(robot.act_qvel)
         dt, n_settle = self.dt, self.n_settle
         motor = robot.motor
@@ -166,7 +168,7 @@ class Evaluator:
         unknown = set(flat) - set(self.param_set.names)
         if unknown:
             raise KeyError(f"unknown parameters {sorted(unknown)}")
-        dtype = self._d0.qpos.dtype
+        dtype = self.d0.qpos.dtype
         full = {}
         for spec in self.param_set.specs:
             v = flat.get(spec.name, spec.default_number)
@@ -176,13 +178,13 @@ class Evaluator:
     def evaluate(self, flat: Mapping[str, object], keys) -> dict[str, np.ndarray]:
         """Metrics (B,) of a batch of rollouts, as numpy arrays (blocks until done)."""
         keys = jnp.asarray(keys)
-        out = self._batched(self.full_params(flat, keys.shape[0]), keys)
+        out = self.batched(self.full_params(flat, keys.shape[0]), keys)
         return {k: np.asarray(v) for k, v in out.items()}
 
     def evaluate_async(self, flat, keys):
         """As :meth:`evaluate`, returning device arrays without waiting."""
         keys = jnp.asarray(keys)
-        return self._batched(self.full_params(flat, keys.shape[0]), keys)
+        return self.batched(self.full_params(flat, keys.shape[0]), keys)
 
     def record(self, flat: Mapping[str, object], keys):
         """Metrics and full trajectories ``{qpos, qvel, torque, q_des, feet}`` (B, n_steps, ...)."""

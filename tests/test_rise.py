@@ -47,7 +47,7 @@ def results(evaluator, rise):
     defaults = param_set(rise, get_gait("offsets", rise)).defaults()
     names = sorted({k for r in ROWS for k in r})
     flat = {n: np.array([r.get(n, defaults[n]) for r in ROWS], np.float32) for n in names}
-    return evaluator.profile(flat, rollout_keys(0, range(BATCH)))
+    return evaluator.evaluate_extras(flat, rollout_keys(0, range(BATCH)))
 
 
 # ---- the model (C engine) ------------------------------------------------------------------------

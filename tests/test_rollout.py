@@ -77,10 +77,10 @@ def test_batch_order_does_not_matter(evaluator, results):
 def test_changing_parameter_values_does_not_recompile(evaluator):
     rows = [dict(TROT, **{"ellipse.period": 0.3 + 0.05 * i, "servo.kd": 0.2 + 0.01 * i}) for i in range(BATCH)]
     evaluator.evaluate(batch_params(rows), rollout_keys(1, range(BATCH)))
-    before = evaluator._batched._cache_size()
+    before = evaluator.batched._cache_size()
     rows = [dict(r, **{"ellipse.lag": 0.5}) for r in rows]
     evaluator.evaluate(batch_params(rows), rollout_keys(2, range(BATCH)))
-    assert evaluator._batched._cache_size() == before
+    assert evaluator.batched._cache_size() == before
 
 
 def test_keys_depend_on_index_not_on_chunking():

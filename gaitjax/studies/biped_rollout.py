@@ -101,15 +101,15 @@ class BipedEvaluator(Evaluator):
         super().__init__(robot, gait, duration, settle)
         self.metrics = self.METRICS
 
-    def _run(self, params, key, record: bool):
+    def run(self, params, key, record: bool = False):
         robot, gait = self.robot, self.gait
         mx, mass, qvel, k_gait = self._start(params, key)
-        dtype = self._d0.qpos.dtype
-        d = self._d0.replace(qpos=self._qpos0, qvel=qvel)
+        dtype = self.d0.qpos.dtype
+        d = self.d0.replace(qpos=self.qpos0, qvel=qvel)
         d = _mjx().forward(mx, d)
         gstate = gait.init(params[gait.name], k_gait)
         sstate = servo_init(robot.nu, dtype)
-        acc = M.acc_init(self._qpos0[:3], dtype)
+        acc = M.acc_init(self.qpos0[:3], dtype)
         aq, av = jnp.asarray(robot.act_qpos), jnp.asarray(robot.act_qvel)
         sites = jnp.asarray(robot.site_ids)
         ft_adr, am_adr = jnp.asarray(robot.ft_adr), jnp.asarray(robot.angmom_adr)
@@ -122,7 +122,7 @@ class BipedEvaluator(Evaluator):
         pair_side = jnp.asarray(np.repeat([0, 1], n_pair // 2))  # pairs: R soles then L soles
         links = jnp.arange(1, robot.mj_model.nbody)
         m_links, i_links = mx.body_mass[links], mx.body_inertia[links]
-        x_start = self._qpos0[0]
+        x_start = self.qpos0[0]
 
         def link_vel(d):
             cv = d.cvel[links]

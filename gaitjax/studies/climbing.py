@@ -113,15 +113,15 @@ class ClimbingEvaluator(Evaluator):
 
     def __init__(self, robot, gait, duration, settle):
         super().__init__(robot, gait, duration, settle)
-        self._profiled = jax.jit(jax.vmap(functools.partial(self._run, record=False, profile=True)))
+        self.batched_extras = jax.jit(jax.vmap(functools.partial(self.run, record=False, profile=True)))
 
-    def _run(self, params, key, record: bool, profile: bool = False):
+    def run(self, params, key, record: bool = False, profile: bool = False):
         robot, gait = self.robot, self.gait
         mx, mass, qvel, k_gait = self._start(params, key)
-        dtype = self._d0.qpos.dtype
+        dtype = self.d0.qpos.dtype
         gstate = gait.init(params[gait.name], k_gait)
         qpos0 = self.start_pose(mx, params, gstate)
-        d = self._d0.replace(qpos=qpos0, qvel=qvel)
+        d = self.d0.replace(qpos=qpos0, qvel=qvel)
         d = _mjx().forward(mx, d)  # sensors and site frames of the initial state
         sstate = servo_init(robot.nu, dtype)
         acc = M.acc_init(qpos0[:3], dtype)
@@ -197,24 +197,24 @@ class ClimbingEvaluator(Evaluator):
         until its lowest foot touches. Starting in the gait's pose, rather than blending into it
         while gripping, spares the feet the start-up transient."""
         robot = self.robot
-        d = self._d0.replace(qpos=self._qpos0)
+        d = self.d0.replace(qpos=self.qpos0)
         nu = robot.nu
-        z = jnp.zeros((nu,), self._qpos0.dtype)
-        t_late = jnp.asarray(1e3, self._qpos0.dtype)
-        obs = ForceObs(t_late, z, z, self._qpos0[:3], self._qpos0[3:7], jnp.zeros(3), jnp.zeros(3),
+        z = jnp.zeros((nu,), self.qpos0.dtype)
+        t_late = jnp.asarray(1e3, self.qpos0.dtype)
+        obs = ForceObs(t_late, z, z, self.qpos0[:3], self.qpos0[3:7], jnp.zeros(3), jnp.zeros(3),
                        jnp.zeros(len(robot.legs)), jnp.ones(len(robot.legs)))
         _, tgt = self.gait.step(params[self.gait.name], gstate, obs, 0.0)
-        qpos = self._qpos0.at[jnp.asarray(robot.act_qpos)].set(tgt.q.astype(self._qpos0.dtype))
+        qpos = self.qpos0.at[jnp.asarray(robot.act_qpos)].set(tgt.q.astype(self.qpos0.dtype))
         d = _mjx().kinematics(mx, d.replace(qpos=qpos))
         gap = jnp.min(d.site_xpos[jnp.asarray(robot.foot_site_ids), 2]) - robot.foot_radius
         return qpos.at[2].add(-gap)
 
-    def profile(self, flat, keys):
+    def evaluate_extras(self, flat, keys):
         """Metrics and force-profile accumulators of a batch: ``(metrics (B,), extras)`` with
         extras ``hist`` (B, 6, N_PHASE, N_FORCE), ``n``/``sum``/``sumsq``/``lo``/``hi``
         (B, 6, N_PHASE), ``n_tears`` (B,), ``grip_time`` (B, 6) s, final offsets ``rho`` (B, 6)."""
         keys = jnp.asarray(keys)
-        out, extra = self._profiled(self.full_params(flat, keys.shape[0]), keys)
+        out, extra = self.batched_extras(self.full_params(flat, keys.shape[0]), keys)
         return ({k: np.asarray(v) for k, v in out.items()}, {k: np.asarray(v) for k, v in extra.items()})
 
 

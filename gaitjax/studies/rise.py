@@ -101,7 +101,7 @@ def run(*, trials: int = 32, duration: float = 8.0, settle: float = 2.0, seed: i
     for w in walls_deg:
         t0 = time.perf_counter()
         flat = batch(cond, math.radians(w), rate, k_c, law, k_p)
-        met, ex = ev.profile(flat, keys)
+        met, ex = ev.evaluate_extras(flat, keys)
         log(f"wall {w:g} deg: {2 * trials} rollouts of {duration:g} s in {time.perf_counter() - t0:.1f} s")
         per = {}
         for ci, name in enumerate(CONTROLLERS):

@@ -219,7 +219,7 @@ class _ChunkRunner:
         if per_device not in self.compiled_sizes:
             t0 = time.perf_counter()
             tree, keys = self._host_args(np.zeros(per_device * self.place.n, np.int64))
-            lowered = self.ev._batched.lower(self.place.abstract(tree), self.place.abstract(keys))
+            lowered = self.ev.batched.lower(self.place.abstract(tree), self.place.abstract(keys))
             c = lowered.compile()
             self.compile_s += time.perf_counter() - t0
             self.compiled_sizes[per_device] = (c, memory.footprint(c, per_device))
