@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Mapping
+from typing import Callable, Mapping
 
 import numpy as np
 
@@ -134,3 +134,11 @@ class ParamSet:
 
     def defaults(self) -> dict[str, float]:
         return {s.name: s.default_number for s in self.specs}
+
+
+@dataclass(frozen=True)
+class ModelParam:
+    """A sweepable override of mjx.Model fields: ``apply(mx, value) -> mx`` (pure, traced)."""
+
+    spec: ParamSpec
+    apply: Callable

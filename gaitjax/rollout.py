@@ -1,42 +1,47 @@
-"""The batched MJX rollout: ``jit(vmap(lax.scan))`` over control ticks, the gait in the loop.
+"""The rollout: one scanned control tick for every robot, the gait in the loop.
 
-One rollout, for a parameter pytree ``{component: {leaf: scalar}}`` and a PRNG key:
+:func:`rollout` is the pure function of one rollout, for a parameter pytree
+``{component: {leaf: scalar}}`` and a PRNG key:
 
 1. apply the model-field overrides (``ground.friction``, ``terrain.kind``, ...) to a copy of
-   the mjx.Model;
-2. start from the robot's standing pose, with a small random base velocity drawn from the key;
-3. scan ``n_steps`` control ticks; each tick reads an :class:`~gaitjax.gaits.base.Obs`, runs
-   ``gait.step`` (joint targets), the servo (torques, clipped to the motor's torque-speed
-   bounds where it has a supply voltage), one ``mjx.step``, and folds the tick into the metric
-   accumulator; a robot with a ``ground`` (:class:`gaitjax.terrain.Ground`) first raises the
-   floor under each foot to this rollout's bumps;
-4. return the metrics of :mod:`gaitjax.metrics`, with the mass summed from the (overridden)
-   model, so that a payload counts.
+   the mjx.Model, and sum the (overridden) mass, so that a payload counts;
+2. start from the robot's standing pose with a small random base velocity drawn from the key,
+   then let the robot move it (:meth:`Robot.start <gaitjax.robots.base.Robot.start>`);
+3. scan ``n_steps`` control ticks; each tick:
 
-A gait whose state has a boolean field ``valid`` (the clock gait: its PLH is not tangled) has
-its rollout flagged ``invalid`` (and so ``failed``, every cost inf) where it is false.
+   - reads an :class:`~gaitjax.gaits.base.Obs`, the robot's extra sensing in ``obs.sensors``
+     (:meth:`Robot.sense`);
+   - runs ``gait.step`` (joint targets) and the servo (torques, clipped to the motor's
+     torque-speed bounds where its model has them, :meth:`MotorModel.torque_bounds`);
+   - lets the robot act on the model or data (:meth:`Robot.act`: grip forces, a course's
+     slope and softness, ground bumps), then takes one ``mjx.step``;
+   - folds the tick into the common metric accumulator (:mod:`gaitjax.metrics`) and the
+     robot's own (:meth:`Robot.metrics_update`);
+4. return the common metrics and the robot's own (:meth:`Robot.metrics_finalize`).
 
-No trajectory is kept unless :meth:`Evaluator.record` asks for one. The step body has no
-Python branching on traced values and no host synchronisation. A :class:`Evaluator` compiles
-once per batch size; changing any parameter value reuses the compiled function.
+A gait that declares ``valid`` (the clock gait: its PLH is not tangled) has its rollout flagged
+``invalid`` (and so ``failed``, every cost inf) where ``valid(state)`` is false.
+
+No trajectory is kept unless ``record`` asks for one. The step body has no Python branching on
+traced values and no host synchronisation. :class:`Evaluator` is the thin jitted and vmapped
+wrapper; it compiles once per batch size, and changing any parameter value reuses the
+compiled function.
 """
 
 from __future__ import annotations
 
 import functools
 import math
-from typing import Mapping
+from typing import Any, Mapping, NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from gaitjax import metrics as M
-from gaitjax.gaits import get_gait
-from gaitjax.gaits.base import Gait, Obs
+from gaitjax.protocol import Gait, Obs
 from gaitjax.params import ParamSet, nest
-from gaitjax.robots import Robot, get_robot
-from gaitjax.robots.rhex import torque_bounds_or_none
+from gaitjax.robots.base import Robot, Tick
 from gaitjax.servo import servo_init, servo_params, servo_step
 
 #: standard deviation of the random initial base velocity (m/s and rad/s)
@@ -55,8 +60,128 @@ def param_set(robot: Robot, gait: Gait) -> ParamSet:
                     + tuple(mp.spec for mp in robot.model_params) + M.metric_params(robot))
 
 
+def metric_specs(robot: Robot) -> tuple:
+    """The metrics (``MetricSpec``) a rollout of ``robot`` returns: the common
+    :data:`gaitjax.metrics.METRICS`, then the robot's own (:attr:`Robot.extra_metrics`)."""
+    return tuple(M.METRICS) + tuple(robot.extra_metrics)
+
+
+class Start(NamedTuple):
+    """What a rollout of one robot starts from, built once on the host (static arrays).
+
+    Attributes:
+      mx: the ``mjx.Model``; d0: an ``mjx.Data`` of it; qpos0: the standing pose (nq,);
+      heading: unit (2,) initial heading in the ground plane (the base's yaw).
+    """
+
+    mx: Any
+    d0: Any
+    qpos0: Any
+    heading: Any
+
+
+def make_start(robot: Robot, device=None) -> Start:
+    """The :class:`Start` of ``robot``'s rollouts, on ``device`` (default: this process's first
+    local device; MJX's own default, ``jax.devices()[0]``, belongs to process 0 when several
+    processes share a sweep and is not addressable here)."""
+    mjx = _mjx()
+    dev = jax.local_devices()[0] if device is None else device
+    mx = mjx.put_model(robot.mj_model, device=dev)
+    d0 = mjx.make_data(mx, device=dev)
+    qpos0 = jnp.asarray(robot.stand_qpos(), dtype=d0.qpos.dtype)
+    q = np.asarray(robot.stand_qpos())[3:7]
+    yaw = math.atan2(2 * (q[0] * q[3] + q[1] * q[2]), 1 - 2 * (q[2] ** 2 + q[3] ** 2))
+    heading = jnp.array([math.cos(yaw), math.sin(yaw)], dtype=d0.qpos.dtype)
+    return Start(mx, d0, qpos0, heading)
+
+
+def rollout(robot: Robot, gait: Gait, params, key, *, n_steps: int, n_settle: int,
+            record: bool = False, extras: bool = False, start: Start | None = None):
+    """One rollout of ``robot`` driven by ``gait``: the single scanned control tick of gaitjax.
+
+    Pure and jittable; vmap it over ``params`` and ``key`` for a batch.
+
+    Args:
+      robot, gait: static; a :class:`~gaitjax.robots.base.Robot` and a gait built for it.
+      params: nested parameter pytree ``{component: {leaf: scalar}}`` holding every parameter
+        of :func:`param_set` (traced).
+      key: PRNG key (2,) uint32: the initial base velocity and the gait's own randomness.
+      n_steps, n_settle: static; control ticks in all, and ticks before the metrics window.
+      record: static; also return the trajectory, one frame per tick.
+      extras: static; also return the robot's per-rollout extras (force histograms, ...).
+      start: the robot's :class:`Start` (built by :func:`make_start` when omitted, which
+        needs a concrete call: pass it when jitting).
+
+    Returns ``metrics`` (a dict of scalars, :func:`metric_specs` names), then ``extras`` (a
+    dict) when asked, then the trajectory when ``record``: frames ``qpos``, ``qvel``,
+    ``torque``, ``q_des``, ``feet`` (foot sites), ``gait_state`` (the gait's state pytree) and
+    what the robot's :meth:`~gaitjax.robots.base.Robot.frame` adds, each (n_steps, ...).
+    """
+    mjx = _mjx()
+    st = make_start(robot) if start is None else start
+    mx = st.mx
+    for mp in robot.model_params:  # this rollout's model-field overrides
+        mx = mp.apply(mx, params[mp.spec.component][mp.spec.leaf])
+    mass = jnp.sum(mx.body_mass)
+    dtype = st.d0.qpos.dtype
+    k_init, k_gait = jax.random.split(key)
+    qvel = jnp.zeros_like(st.d0.qvel).at[:6].set(INIT_NOISE * jax.random.normal(k_init, (6,), dtype))
+    gstate = gait.init(params[gait.name], k_gait)
+    d = robot.start(mx, st.d0.replace(qpos=st.qpos0, qvel=qvel), params, gait, gstate)
+    pstate = robot.physics_init(mx, d, params)
+    sstate = servo_init(robot.nu, dtype)
+    acc = M.acc_init(d.qpos[:3], dtype)
+    macc = robot.metrics_init(mx, d, params, extras)
+    aq, av = jnp.asarray(robot.act_qpos), jnp.asarray(robot.act_qvel)
+    feet = jnp.asarray(robot.foot_site_ids)
+    dt = float(robot.mj_model.opt.timestep)
+    motor = robot.motor
+    cos_tilt = math.cos(robot.fall_tilt)
+    p_th = params["cost"]["p_threshold"] if "cost" in params else jnp.inf
+
+    def tick(carry, i):
+        d, gstate, sstate, acc, pstate, macc = carry
+        t = i.astype(dtype) * dt
+        q, qd = d.qpos[aq], d.qvel[av]
+        sensors = robot.sense(mx, d, params, pstate)
+        obs = Obs(t, q, qd, d.qpos[:3], d.qpos[3:7], d.qvel[:3], d.qvel[3:6], sensors)
+        gstate, tgt = gait.step(params[gait.name], gstate, obs, dt)
+        sstate, torque = servo_step(params["servo"], sstate, tgt.q, tgt.qd, q, qd, dt, motor.torque_limit)
+        bounds = motor.torque_bounds(qd)
+        if bounds is not None:  # static: the motor's torque-speed line
+            torque = jnp.clip(torque, bounds[0], bounds[1])
+        d = d.replace(ctrl=torque.astype(dtype))
+        mxt, d, pstate = robot.act(mx, d, params, pstate, sensors, tgt)
+        d = mjx.step(mxt, d)
+        in_win = i >= n_settle
+        acc = M.acc_update(acc, t=t + dt, in_window=in_win, before_window=i < n_settle,
+                           qpos=d.qpos, qvel=d.qvel, torque=torque, qd=qd, motor=motor, dt=dt,
+                           fall_height=robot.fall_height, fall_tilt_cos=cos_tilt, p_threshold=p_th)
+        tk = Tick(i, t, dt, in_win, d, mxt, torque, tgt, gstate, sensors, pstate)
+        macc, acc = robot.metrics_update(params, macc, acc, tk, extras)
+        carry = (d, gstate, sstate, acc, pstate, macc)
+        if not record:
+            return carry, None
+        frame = {"qpos": d.qpos, "qvel": d.qvel, "torque": torque, "q_des": tgt.q, "feet": d.site_xpos[feet],
+                 "gait_state": gstate, **robot.frame(tk)}
+        return carry, frame
+
+    carry = (d, gstate, sstate, acc, pstate, macc)
+    (d, gstate, sstate, acc, pstate, macc), traj = jax.lax.scan(tick, carry, jnp.arange(n_steps))
+    n_win = n_steps - n_settle
+    invalid = jnp.array(False) if gait.valid is None else ~gait.valid(gstate)
+    out = M.finalize(acc, heading=st.heading, window_time=n_win * dt, n_window=n_win,
+                     duration=n_steps * dt, mass=mass, p_electronics=float(robot.p_electronics),
+                     uphill=robot.path_direction(mx, st.heading), invalid=invalid)
+    own, ext = robot.metrics_finalize(params, macc, acc, gstate, extras)
+    out.update(own)
+    res = (out,) + ((ext,) if extras else ()) + ((traj,) if record else ())
+    return res[0] if len(res) == 1 else res
+
+
 class Evaluator:
-    """Batched rollouts of one robot with one gait over a fixed horizon.
+    """Batched rollouts of one robot with one gait over a fixed horizon: :func:`rollout`,
+    jitted and vmapped.
 
     Args:
       robot, gait: the robot description and a gait built for it.
@@ -68,99 +193,27 @@ class Evaluator:
     """
 
     def __init__(self, robot: Robot, gait: Gait, duration: float, settle: float):
-        mjx = _mjx()
         self.robot, self.gait = robot, gait
         self.duration, self.settle = float(duration), float(settle)
-        m = robot.mj_model
-        self.dt = float(m.opt.timestep)
+        self.dt = float(robot.mj_model.opt.timestep)
         self.n_steps = max(1, int(round(duration / self.dt)))
         self.n_settle = min(int(round(settle / self.dt)), self.n_steps - 1)
         self.param_set = param_set(robot, gait)
-        self.metrics = M.METRICS
-        # on this process's first device: MJX's default, jax.devices()[0], belongs to process 0
-        # when several processes share a sweep (jax.distributed), and is not addressable here
-        dev = jax.local_devices()[0]
-        self.mx = mjx.put_model(m, device=dev)
-        self.d0 = mjx.make_data(self.mx, device=dev)
-        self.qpos0 = jnp.asarray(robot.stand_qpos(), dtype=self.d0.qpos.dtype)
-        q = self.qpos0[3:7]
-        yaw = math.atan2(2 * (q[0] * q[3] + q[1] * q[2]), 1 - 2 * (q[2] ** 2 + q[3] ** 2))
-        self._heading = jnp.array([math.cos(yaw), math.sin(yaw)], dtype=self.d0.qpos.dtype)
+        self.metrics = metric_specs(robot)
+        self.start = make_start(robot)
+        self.mx, self.d0, self.qpos0 = self.start.mx, self.start.d0, self.start.qpos0
         self.dtype = self.d0.qpos.dtype
+        run = functools.partial(self.run, record=False)
         #: jit(vmap(run)): nested parameter pytree of (B,) arrays and keys (B, 2) -> metrics (B,)
-        self.batched = jax.jit(jax.vmap(functools.partial(self.run, record=False)))
+        self.batched = jax.jit(jax.vmap(run))
+        #: as :attr:`batched`, returning ``(metrics, extras)``
+        self.batched_extras = jax.jit(jax.vmap(functools.partial(self.run, extras=True)))
         self._record = jax.jit(jax.vmap(functools.partial(self.run, record=True)))
 
-    # ---- the pure rollout -------------------------------------------------------------
-    def _start(self, params, key):
-        """What every rollout starts from: the model with this rollout's field overrides, its
-        total mass, the initial joint velocities (a small random base velocity drawn from
-        ``key``) and the key left for the gait."""
-        mx = self.mx
-        for mp in self.robot.model_params:
-            mx = mp.apply(mx, params[mp.spec.component][mp.spec.leaf])
-        dtype = self.d0.qpos.dtype
-        k_init, k_gait = jax.random.split(key)
-        qvel = jnp.zeros_like(self.d0.qvel).at[:6].set(
-            INIT_NOISE * jax.random.normal(k_init, (6,), dtype))
-        return mx, jnp.sum(mx.body_mass), qvel, k_gait
-
-    def run(self, params, key, record: bool = False):
-        robot, gait = self.robot, self.gait
-        mx, mass, qvel, k_gait = self._start(params, key)
-        dtype = self.d0.qpos.dtype
-        d = self.d0.replace(qpos=self.qpos0, qvel=qvel)
-        gstate = gait.init(params[gait.name], k_gait)
-        sstate = servo_init(robot.nu, dtype)
-        acc = M.acc_init(self.qpos0[:3], dtype)
-        aq, av = jnp.asarray(robot.act_qpos), jnp.asarray(robot.act_qvel)
-        dt, n_settle = self.dt, self.n_settle
-        motor = robot.motor
-        bounds = torque_bounds_or_none(motor)
-        cos_tilt = math.cos(robot.fall_tilt)
-        ground = getattr(robot, "ground", None) if "terrain" in params else None
-        waves = ground.init(params["terrain"]["patch"], dtype) if ground is not None else None
-        p_th = params["cost"]["p_threshold"] if "cost" in params else jnp.inf
-
-        def tick(carry, i):
-            d, gstate, sstate, acc = carry
-            t = i.astype(dtype) * dt
-            q, qd = d.qpos[aq], d.qvel[av]
-            obs = Obs(t, q, qd, d.qpos[:3], d.qpos[3:7], d.qvel[:3], d.qvel[3:6])
-            gstate, tgt = gait.step(params[gait.name], gstate, obs, dt)
-            sstate, torque = servo_step(params["servo"], sstate, tgt.q, tgt.qd, q, qd, dt,
-                                        motor.torque_limit)
-            if bounds is not None:  # static: the motor's torque-speed line (R1)
-                lo, hi = bounds(qd)
-                torque = jnp.clip(torque, lo, hi)
-            d = d.replace(ctrl=torque.astype(dtype))
-            mxt = mx if ground is None else ground.update(mx, d, waves, params["terrain"]["kind"])
-            d = _mjx().step(mxt, d)
-            acc = M.acc_update(acc, t=t + dt, in_window=i >= n_settle, before_window=i < n_settle,
-                               qpos=d.qpos, qvel=d.qvel, torque=torque, qd=qd, motor=motor, dt=dt,
-                               fall_height=robot.fall_height, fall_tilt_cos=cos_tilt,
-                               p_threshold=p_th)
-            if not record:
-                return (d, gstate, sstate, acc), None
-            frame = {"qpos": d.qpos, "qvel": d.qvel, "torque": torque, "q_des": tgt.q}
-            if len(robot.foot_sites):
-                frame["feet"] = d.site_xpos[jnp.asarray(robot.foot_site_ids)]
-            return (d, gstate, sstate, acc), frame
-
-        carry = (d, gstate, sstate, acc)
-        (d, gstate, sstate, acc), traj = jax.lax.scan(tick, carry, jnp.arange(self.n_steps))
-        n_win = self.n_steps - n_settle
-        valid = getattr(gstate, "valid", None)
-        invalid = jnp.array(False) if valid is None else ~valid
-        gxy = mx.opt.gravity[:2]
-        slope = jnp.sqrt(jnp.sum(gxy**2))
-        lateral_dir = jnp.array([-self._heading[1], self._heading[0]])
-        uphill = jnp.where(slope > 1e-6, -gxy / jnp.maximum(slope, 1e-12), lateral_dir)
-        out = M.finalize(acc, heading=self._heading, window_time=n_win * dt, n_window=n_win,
-                         duration=self.n_steps * dt, mass=mass,
-                         p_electronics=float(getattr(robot, "p_electronics", 0.0)),
-                         uphill=uphill, invalid=invalid)
-        return (out, traj) if record else out
+    def run(self, params, key, record: bool = False, extras: bool = False):
+        """:func:`rollout` of this evaluator's robot, gait and horizon (pure, one rollout)."""
+        return rollout(self.robot, self.gait, params, key, n_steps=self.n_steps, n_settle=self.n_settle,
+                       record=record, extras=extras, start=self.start)
 
     # ---- host-side API ----------------------------------------------------------------
     def full_params(self, flat: Mapping[str, object], batch: int) -> dict:
@@ -168,7 +221,7 @@ class Evaluator:
         unknown = set(flat) - set(self.param_set.names)
         if unknown:
             raise KeyError(f"unknown parameters {sorted(unknown)}")
-        dtype = self.d0.qpos.dtype
+        dtype = self.dtype
         full = {}
         for spec in self.param_set.specs:
             v = flat.get(spec.name, spec.default_number)
@@ -178,25 +231,34 @@ class Evaluator:
     def evaluate(self, flat: Mapping[str, object], keys) -> dict[str, np.ndarray]:
         """Metrics (B,) of a batch of rollouts, as numpy arrays (blocks until done)."""
         keys = jnp.asarray(keys)
-        out = self.batched(self.full_params(flat, keys.shape[0]), keys)
-        return {k: np.asarray(v) for k, v in out.items()}
+        return _to_host(self.batched(self.full_params(flat, keys.shape[0]), keys))
 
     def evaluate_async(self, flat, keys):
         """As :meth:`evaluate`, returning device arrays without waiting."""
         keys = jnp.asarray(keys)
         return self.batched(self.full_params(flat, keys.shape[0]), keys)
 
+    def evaluate_extras(self, flat: Mapping[str, object], keys):
+        """Metrics (B,) and the robot's per-rollout extras (B, ...) of a batch, as numpy arrays."""
+        keys = jnp.asarray(keys)
+        out, ext = self.batched_extras(self.full_params(flat, keys.shape[0]), keys)
+        return _to_host(out), _to_host(ext)
+
     def record(self, flat: Mapping[str, object], keys):
-        """Metrics and full trajectories ``{qpos, qvel, torque, q_des, feet}`` (B, n_steps, ...)."""
+        """Metrics and full trajectories (B, n_steps, ...): the frames of :func:`rollout`
+        (``gait_state`` a pytree of the gait's state fields)."""
         keys = jnp.asarray(keys)
         out, traj = self._record(self.full_params(flat, keys.shape[0]), keys)
-        return ({k: np.asarray(v) for k, v in out.items()},
-                {k: np.asarray(v) for k, v in traj.items()})
+        return _to_host(out), _to_host(traj)
 
     @property
     def time(self) -> np.ndarray:
         """Times (s) of the recorded frames: the end of each control tick."""
         return (np.arange(self.n_steps) + 1) * self.dt
+
+
+def _to_host(tree):
+    return jax.tree.map(np.asarray, tree)
 
 
 def rollout_keys(seed: int, indices) -> jax.Array:
@@ -210,16 +272,17 @@ def rollout_keys(seed: int, indices) -> jax.Array:
 
 
 def metrics_for(robot: str) -> tuple:
-    """The metrics (``MetricSpec``) the rollout of ``robot`` returns: :data:`gaitjax.metrics.METRICS`,
-    plus those a robot's own evaluator class adds (its ``METRICS`` attribute)."""
-    r = get_robot(robot)
-    cls = r.evaluator_class() if hasattr(r, "evaluator_class") else Evaluator
-    return tuple(getattr(cls, "METRICS", M.METRICS))
+    """The metrics (``MetricSpec``) the rollout of the robot registered as ``robot`` returns."""
+    from gaitjax.robots import get_robot
+
+    return metric_specs(get_robot(robot))
 
 
 @functools.lru_cache(maxsize=16)
 def get_evaluator(robot: str, gait: str, duration: float, settle: float) -> Evaluator:
     """A shared :class:`Evaluator`, so that one process compiles each configuration once."""
+    from gaitjax.gaits import get_gait
+    from gaitjax.robots import get_robot
+
     r = get_robot(robot)
-    cls = r.evaluator_class() if hasattr(r, "evaluator_class") else Evaluator  # a robot's own rollout
-    return cls(r, get_gait(gait, r), duration, settle)
+    return Evaluator(r, get_gait(gait, r), duration, settle)

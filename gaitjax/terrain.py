@@ -39,8 +39,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from gaitjax.params import ParamSpec
-from gaitjax.robots.base import ModelParam
+from gaitjax.params import ModelParam, ParamSpec
 
 
 @dataclass(frozen=True)
@@ -68,7 +67,7 @@ def _lerp(name: str, v):
     return a + (b - a) * v
 
 
-def _rot_y(a):
+def rot_y(a):
     c, s = jnp.cos(a), jnp.sin(a)
     return jnp.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
 
@@ -93,7 +92,7 @@ def terrain_params(pair_ids, *, default: str = "linoleum") -> tuple[ModelParam, 
         return mx.replace(pair_friction=pf, pair_solref=sr)
 
     def climb(mx, a):  # the floor rises along +x: gravity tilts backward, R_y(a) g
-        return mx.replace(opt=mx.opt.replace(gravity=_rot_y(a).astype(mx.opt.gravity.dtype) @ mx.opt.gravity))
+        return mx.replace(opt=mx.opt.replace(gravity=rot_y(a).astype(mx.opt.gravity.dtype) @ mx.opt.gravity))
 
     def traverse(mx, a):  # the floor rises toward +y: gravity tilts toward -y, R_x(-a) g
         return mx.replace(opt=mx.opt.replace(gravity=_rot_x(-a).astype(mx.opt.gravity.dtype) @ mx.opt.gravity))

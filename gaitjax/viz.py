@@ -19,9 +19,9 @@ leg.
 Torus portraits (the RHex seed's Figs. 2 and 3; ``clock``, ``clock-climb``, ``clock-traverse``):
 the clock s in C = T^2 (the PLH's input) and the virtual leg angles theta in G = T^2 (its output,
 measured: each virtual leg's circular mean of its legs' angles), over the last ``cycles`` clock
-periods, each on a square of side 2 pi with opposite edges identified. The clock state is not
-part of a recorded trajectory: :func:`clock_trace` replays the gait generator over the recorded
-leg angles (the clock reads nothing else), which reproduces the recorded joint targets. A path
+periods, each on a square of side 2 pi with opposite edges identified. The clock state is part
+of every recorded frame (the rollout records the gait's state), which :func:`clock_trace`
+reads. A path
 is lifted to the covering space (:func:`unwrap`) and cut where it leaves the square
 (:func:`split_at_wraps`), so that no line is drawn across it. An axis along which the gait does
 not wind around (the traversal gait's uphill virtual leg), and every leg-angle axis, is shown
@@ -63,6 +63,7 @@ class Recording:
     dt: float
     gait: str | None = None  #: registry name of the gait (``"clock"``)
     q_des: np.ndarray | None = None  #: (T, nu) the joint targets the gait commanded
+    gait_state: object = None  #: the gait's state after each tick, its fields (T, ...)
 
 
 def parse_at(text: str | None) -> dict[str, str]:
@@ -117,11 +118,13 @@ def record(spec, at: dict[str, str], batch: int = 1) -> Recording:
     vals = point_params(spec, at)
     ev = get_evaluator(spec.robot, spec.gait, spec.duration, spec.settle)
     flat = {k: np.full(batch, v, np.float32) for k, v in vals.items()}
+    import jax
+
     metrics, traj = ev.record(flat, rollout_keys(spec.seed, np.zeros(batch, np.int64)))
     return Recording(robot=ev.robot, params=vals, t=ev.time, qpos=traj["qpos"][0],
                      feet=traj["feet"][0] if "feet" in traj else None,
                      metrics={k: v[0] for k, v in metrics.items()}, dt=ev.dt, gait=spec.gait,
-                     q_des=traj["q_des"][0] if "q_des" in traj else None)
+                     q_des=traj["q_des"][0], gait_state=jax.tree.map(lambda v: v[0], traj["gait_state"]))
 
 
 def stance(feet: np.ndarray, foot_radius: float, ground_z: float = 0.0) -> np.ndarray:
@@ -355,56 +358,26 @@ class ClockTrace:
     gait_vertices: np.ndarray  #: (n, 2) (a_i, b_i)
     domain_edges: np.ndarray  #: (E, 2, 2) edges of the PLH's triangulation in C
     codomain_edges: np.ndarray  #: (E, 2, 2) and their images in G
-    target_error: float  #: largest |replayed - recorded| joint target (rad); nan if none recorded
-
-
-@functools.lru_cache(maxsize=8)
-def _clock_replayer(gait_name: str, robot, dt: float):
-    """A jitted scan of the clock gait's step over given (t, q): (s after each tick, targets)."""
-    import jax
-    import jax.numpy as jnp
-
-    from gaitjax.gaits import get_gait
-    from gaitjax.gaits.base import Obs
-
-    gait = get_gait(gait_name, robot)
-
-    def run(p, t, q):
-        z3 = jnp.zeros(3, q.dtype)
-        quat = jnp.array([1.0, 0.0, 0.0, 0.0], q.dtype)
-
-        def body(state, x):
-            ti, qi = x
-            state, tgt = gait.step(p, state, Obs(ti, qi, jnp.zeros_like(qi), z3, quat, z3, z3), dt)
-            return state, (state.s, tgt.q)
-
-        return jax.lax.scan(body, gait.init(p, jax.random.PRNGKey(0)), (t, q))[1]
-
-    return gait, jax.jit(run)
 
 
 def clock_trace(rec: Recording) -> ClockTrace:
     """The clock s, the legs' angles theta and the PLH of a recorded clock-gait rollout.
 
-    s is replayed: the gait generator stepped over the recorded leg angles (at tick i it read
-    the angles at the end of tick i - 1, the standing pose at tick 0), as in the rollout.
+    s is the clock state the rollout recorded in each frame (``rec.gait_state.s``, turns).
     """
-    import jax.numpy as jnp
-
     from gaitjax import phase, plh
     from gaitjax.gaits.clock import GROUPINGS, ROTATION, gait_plh
 
     grouping = require_clock_gait(rec.gait)
-    gait, run = _clock_replayer(rec.gait, rec.robot, float(rec.dt))
-    f32 = np.float32
+    if rec.gait_state is None or not hasattr(rec.gait_state, "s"):
+        raise UserError("the recording holds no clock state (record it with gaitjax.viz.record)")
+    from gaitjax.gaits import get_gait
+
+    gait = get_gait(rec.gait, rec.robot)
     leaf = {sp.leaf: float(rec.params.get(sp.name, sp.default_number)) for sp in gait.params}
     aq = np.asarray(rec.robot.act_qpos)
     q_legs = rec.qpos[:, aq]
-    q_in = np.concatenate([np.asarray(rec.robot.stand_qpos())[aq][None], q_legs[:-1]]).astype(f32)
-    t_in = np.arange(len(rec.t), dtype=f32) * f32(rec.dt)
-    s, q_tgt = run({k: jnp.asarray(v, f32) for k, v in leaf.items()}, t_in, q_in)
-    s, q_tgt = np.asarray(s, np.float64), np.asarray(q_tgt)
-    err = float(np.max(np.abs(q_tgt - rec.q_des))) if rec.q_des is not None else float("nan")
+    s = np.asarray(rec.gait_state.s, np.float64)
 
     legs = list(rec.robot.legs)
     groups = GROUPINGS[grouping]
@@ -432,8 +405,7 @@ def clock_trace(rec: Recording) -> ClockTrace:
         model_vertices=TWO_PI * h.P[:ng:sub], gait=TWO_PI * gait_poly,
         gait_vertices=TWO_PI * h.Q[:ng:sub],
         domain_edges=TWO_PI * edges(np.asarray(plh.simplices(h), np.float64)),
-        codomain_edges=TWO_PI * edges(np.asarray(plh.simplices(h, codomain=True), np.float64)),
-        target_error=err)
+        codomain_edges=TWO_PI * edges(np.asarray(plh.simplices(h, codomain=True), np.float64)))
 
 
 def last_cycles(rec: Recording, cycles: float = 2.0) -> np.ndarray:

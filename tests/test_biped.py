@@ -16,7 +16,7 @@ from gaitjax.gaits.transition import cubic, spline3
 from gaitjax.robots import get_robot
 from gaitjax.robots.biped import (ANKLE_HEIGHT, HIP_Y, com_model, legs_ik, sagittal_angmom, stand_qpos,
                                   stand_targets, waist_for_com, zmp_and_deviation)
-from gaitjax.studies.biped_rollout import supplemented_power
+from gaitjax.metrics.biped import supplemented_power
 
 P = {s.leaf: jnp.float32(s.default_number) for s in sbg_params()}
 S, W = 0.05, HIP_Y
@@ -245,13 +245,14 @@ def test_study_file_opens_with_xarray(biped, tmp_path):
     xr = pytest.importorskip("xarray")
     pytest.importorskip("h5netcdf")
     from gaitjax.studies import biped as study
-    from gaitjax.studies.biped_rollout import BipedEvaluator
+    from gaitjax.robots.biped import BIPED
+    from gaitjax.rollout import metric_specs
 
     trials, T = 2, 7
     rows, labels = study.table1_rows(trials, 0)
     n = len(rows)
     res = {m.name: (np.arange(n) % 2).astype(np.int8) if m.kind == "flag" else np.linspace(0, 1, n, dtype=np.float32)
-           for m in BipedEvaluator.METRICS}
+           for m in metric_specs(BIPED)}
     names = sorted({k for r in rows for k in r})
     res["params"] = {k: np.array([r.get(k, 0.0) for r in rows], np.float32) for k in names}
     summary = study.summarise(res, labels, ["walk_speed"])

@@ -68,7 +68,7 @@ def test_supplemented_energy_is_positive_and_finite(results):
 def test_a_sweep_stores_the_walk_metrics(tmp_path):
     """gaitjax sweep stores every metric the robot's rollout returns, the walk's included."""
     from gaitjax.rollout import metrics_for
-    from gaitjax.studies.biped_rollout import WALK_METRICS
+    from gaitjax.metrics.biped import WALK_METRICS
 
     names = [m.name for m in metrics_for("biped")]
     assert all(m.name in names for m in WALK_METRICS)

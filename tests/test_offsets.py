@@ -15,7 +15,7 @@ from gaitjax.gaits.offsets import (GATES, average_force, balance_deadband, balan
                                    offset_params, offsets_field, pentapod_error, regulation,
                                    simulate_regulation)
 from gaitjax.robots import get_robot
-from gaitjax.robots.rise import ForceObs
+from gaitjax.protocol import Obs
 
 DUTY, ATT, DET = 0.72, 0.06, 0.06
 N_STARTS = 2048
@@ -118,8 +118,8 @@ def gait():
 
 def _obs(t, traction):
     z = jnp.zeros(12)
-    return ForceObs(jnp.float32(t), z, z, jnp.zeros(3), jnp.array([1.0, 0, 0, 0]), jnp.zeros(3), jnp.zeros(3),
-                    jnp.asarray(traction, jnp.float32), jnp.ones(6))
+    return Obs(jnp.float32(t), z, z, jnp.zeros(3), jnp.array([1.0, 0, 0, 0]), jnp.zeros(3), jnp.zeros(3),
+               {"traction": jnp.asarray(traction, jnp.float32), "gripping": jnp.ones(6)})
 
 
 def test_feedforward_offsets_stay_put(gait):

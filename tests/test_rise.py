@@ -72,7 +72,7 @@ def test_wall_angle_is_gravity(rise):
 def _hang(rise, angle, grip, steps=400):
     """Hold the standing pose on the wall in the C engine, every foot gripping; returns the
     tractions (6,) from the rollout's own formula and the body's slide (m)."""
-    from gaitjax.studies.climbing import traction_of
+    from gaitjax.robots.rise import traction_of
 
     m = mujoco.MjModel.from_xml_path(str(rise.path))
     m.opt.gravity[:] = np.asarray(wall_gravity(angle))
@@ -141,7 +141,7 @@ def test_nan_is_a_divergence_not_a_crash(results):
 def test_force_profiles_by_phase(results, evaluator):
     """The on-line histograms: one count per window tick and leg; stance carries the load, flight
     carries nothing; the pooled quartiles bracket the median."""
-    from gaitjax.studies.climbing import N_PHASE, profile_stats
+    from gaitjax.metrics.rise import N_PHASE, profile_stats
 
     out, ex = results
     n_win = evaluator.n_steps - evaluator.n_settle

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from gaitjax.studies import rise as study
-from gaitjax.studies.climbing import FORCE_BIN, N_FORCE, N_PHASE, force_edges, profile_stats
+from gaitjax.metrics.rise import FORCE_BIN, N_FORCE, N_PHASE, force_edges, profile_stats
 
 
 def _extras_from_samples(samples):

@@ -5,6 +5,7 @@ import math
 import re
 from pathlib import Path
 
+import jax
 import numpy as np
 import pytest
 
@@ -128,7 +129,8 @@ def _record(ev, params):
     metrics, traj = ev.record(flat, rollout_keys(0, [0]))
     return Recording(robot=ev.robot, params=vals, t=ev.time, qpos=traj["qpos"][0],
                      feet=traj["feet"][0], metrics={k: v[0] for k, v in metrics.items()},
-                     dt=ev.dt, gait="clock", q_des=traj["q_des"][0])
+                     dt=ev.dt, gait="clock", q_des=traj["q_des"][0],
+                     gait_state=jax.tree.map(lambda v: v[0], traj["gait_state"]))
 
 
 @pytest.fixture(scope="module")
@@ -144,10 +146,17 @@ def _late(rec):
     return sel
 
 
-def test_replayed_clock_reproduces_the_recorded_targets(walks):
+def test_recorded_clock_reproduces_the_recorded_targets(walks):
+    """The clock state recorded in each frame, through the PLH, gives the joint targets the
+    gait commanded (after the start-up blend, each leg's target is its virtual leg's phi)."""
     for rec, tr in walks.values():
-        assert tr.target_error < 1e-3  # rad, over every tick and leg
         assert tr.s.shape == tr.theta.shape == (len(rec.t), 2)
+        late = _late(rec)
+        legs = list(rec.robot.legs)
+        for g, group in enumerate(tr.groups):
+            idx = [legs.index(x) for x in group]
+            err = (rec.q_des[late][:, idx] - tr.phi[late, g][:, None] + PI) % (2 * PI) - PI
+            assert np.abs(err).max() < 1e-3  # rad, over every late tick and leg
 
 
 def test_tripod_portrait_has_the_tripods_half_a_cycle_apart(walks):

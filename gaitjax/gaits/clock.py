@@ -191,7 +191,7 @@ def clock(robot, grouping: str = "tripod", n_vertices: int = 4, sub: int = 5) ->
         return (ClockState(s, phi_lift, state.valid),
                 Targets(phase.to_rad(tgt), phase.to_rad(cmd_dot[leg_group])))
 
-    gait = Gait(name, tuple(params), init, step)
+    gait = Gait(name, tuple(params), init, step, valid=lambda state: state.valid)
     check_params(gait, {}, grouping=grouping)  # the defaults must make a valid PLH
     return gait
 

@@ -53,7 +53,6 @@ from typing import NamedTuple
 import jax.numpy as jnp
 
 from gaitjax.params import ParamSpec
-from gaitjax.robots.biped import ANKLE_HEIGHT
 
 G = 9.81
 STATIC, MPG, MLIP, FALL, STOP = 0, 1, 2, 3, 4
@@ -103,12 +102,13 @@ def timing(p, g):
 
 
 # ---- the swing foot, (L1) ------------------------------------------------------------------------
-def swing_foot(p, u, f: Footing):
-    """Swing ankle (3,) at single-support progress u in [0, 1] (clipped), (L1)."""
+def swing_foot(p, u, f: Footing, ankle_height):
+    """Swing ankle (3,) at single-support progress u in [0, 1] (clipped), (L1); ``ankle_height``
+    (m) is the ankle point's height above the sole's contact plane."""
     u = jnp.clip(u, 0.0, 1.0)
     s = u - jnp.sin(2 * jnp.pi * u) / (2 * jnp.pi)
     xy = f.rear + (f.land - f.rear) * s
-    z = ANKLE_HEIGHT + p["lift"] * 0.5 * (1 - jnp.cos(2 * jnp.pi * u))
+    z = ankle_height + p["lift"] * 0.5 * (1 - jnp.cos(2 * jnp.pi * u))
     return jnp.concatenate([xy, z[None]])
 
 

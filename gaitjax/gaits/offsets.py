@@ -222,8 +222,9 @@ def offsets(robot) -> Gait:
     """The master-clock + stance-phase-offset generator for a robot with RiSE's six two-joint
     legs (actuated joints ``<leg>_crank`` and ``<leg>_wing`` for legs in ``robot.legs``).
 
-    ``obs`` must carry ``traction`` (6,), the fore-aft traction of each foot (N), as the RiSE
-    evaluator's :class:`gaitjax.robots.rise.ForceObs` does; without it the feedback is off.
+    Force balancing reads ``obs.sensors["traction"]`` (6,), the fore-aft traction of each foot
+    (N), which the RiSE robot senses (:meth:`gaitjax.robots.rise.Climber.sense`); a robot that
+    does not sense it runs the gait with the feedback off.
     """
     legs = tuple(robot.legs)
     if len(legs) != N_LEGS:
@@ -243,7 +244,7 @@ def offsets(robot) -> Gait:
         return OffsetState(jnp.zeros_like(rho[0]), rho, z, z)
 
     def step(p, state: OffsetState, obs, dt):
-        traction = getattr(obs, "traction", None)
+        traction = obs.sensors.get("traction")
         if traction is None:  # static: no force sensing, no force balancing
             traction = jnp.zeros_like(state.rho)
         rho_dot, b_f = offsets_field(p, state.rho, state.phi, traction)  # eq. (5)

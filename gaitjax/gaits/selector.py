@@ -51,10 +51,9 @@ import jax.numpy as jnp
 from gaitjax.gaits.base import Gait, Targets
 from gaitjax.gaits.modules import (FALL, MLIP, MPG, STATIC, STOP, Footing, module_com, module_params, stride,
                                    swing_foot, timing)
-from gaitjax.robots.biped import STAND_HEIGHT, com_model
 from gaitjax.gaits.transition import cubic, spline3
 from gaitjax.params import ParamSpec
-from gaitjax.robots.biped import ANKLE_HEIGHT, HIP_Y, legs_ik, waist_for_com
+from gaitjax.protocol import HumanoidLegs
 
 #: sensor averaging window before a selection (s), section 5.3
 AVG_WINDOW = 0.080
@@ -130,20 +129,26 @@ def sbg_params() -> tuple[ParamSpec, ...]:
 
 
 def sbg(robot, dt: float = None) -> Gait:
-    """The Sensor-Based Gait Generation system for the biped. ``dt`` (static) sizes the 80 ms
-    averaging buffer; by default the robot model's time step."""
-    if robot.name != "biped":
-        raise ValueError("the sensor-based gait generator needs the biped")
+    """The Sensor-Based Gait Generation system for a biped with humanoid legs (the robot is a
+    :class:`~gaitjax.protocol.HumanoidLegs`: its leg IK, multi-link CoM model and dimensions).
+    ``dt`` (static) sizes the 80 ms averaging buffer; by default the robot model's time step.
+
+    The selector reads ``obs.sensors["zmp_dev"]`` and ``obs.sensors["angmom"]`` (the robot senses
+    them: :meth:`gaitjax.robots.biped.Biped.sense`)."""
+    if not isinstance(robot, HumanoidLegs):
+        raise ValueError("the sensor-based gait generator needs a biped with humanoid legs")
     dt = float(robot.mj_model.opt.timestep) if dt is None else float(dt)
     n_avg = max(1, int(round(AVG_WINDOW / dt)))
     params = sbg_params()
-    w = HIP_Y
+    w = robot.hip_y
+    ankle_h, stand_h = robot.ankle_height, robot.stand_height
+    com_model, legs_ik, waist_for_com = robot.com_model, robot.legs_ik, robot.waist_for_com
 
     def init(p, key):
         del key
         f32 = jnp.float32
-        ank = jnp.array([[0.0, -w, ANKLE_HEIGHT], [0.0, w, ANKLE_HEIGHT]], f32)
-        c = com_model(jnp.array([0.0, 0.0, STAND_HEIGHT], f32), ank)
+        ank = jnp.array([[0.0, -w, ankle_h], [0.0, w, ankle_h]], f32)
+        c = com_model(jnp.array([0.0, 0.0, stand_h], f32), ank)
         g = jnp.int32(STATIC)  # the first step, from standing, is a static one for every gait
         stance = jnp.array([0.0, w], f32)
         rear = jnp.array([0.0, -w], f32)
@@ -184,9 +189,9 @@ def sbg(robot, dt: float = None) -> Gait:
         # feet
         u = (tau_m - td) / jnp.maximum(ts, 1e-6)
         sink = jnp.stack([0.0, 0.0, p["sink"]]).astype(com.dtype)
-        rear3 = jnp.concatenate([s.rear, jnp.full((1,), ANKLE_HEIGHT, com.dtype)])
-        sw = jnp.where(walking & ~in_tr & (tau_m >= td), swing_foot(p, u, Footing(s.rear, s.stance, s.land)), rear3)
-        st = jnp.concatenate([s.stance, jnp.full((1,), ANKLE_HEIGHT, com.dtype)])
+        rear3 = jnp.concatenate([s.rear, jnp.full((1,), ankle_h, com.dtype)])
+        sw = jnp.where(walking & ~in_tr & (tau_m >= td), swing_foot(p, u, Footing(s.rear, s.stance, s.land), ankle_h), rear3)
+        st = jnp.concatenate([s.stance, jnp.full((1,), ankle_h, com.dtype)])
         sw, st = sw - sink, st - sink  # both soles aimed ``sink`` below the floor: the legs' sag
         ankles = jnp.where(s.side == 1, jnp.stack([sw, st]), jnp.stack([st, sw]))  # (R, L)
         waist = waist_for_com(com, ankles)
@@ -202,7 +207,7 @@ def sbg(robot, dt: float = None) -> Gait:
         del dt_
         t = obs.t
         # sensors into the 80 ms ring buffer
-        buf = s.buf.at[s.bi].set(jnp.stack([obs.zmp_dev[0], obs.angmom]).astype(s.buf.dtype))
+        buf = s.buf.at[s.bi].set(jnp.stack([obs.sensors["zmp_dev"][0], obs.sensors["angmom"]]).astype(s.buf.dtype))
         s = s._replace(buf=buf, bi=(s.bi + 1) % n_avg, selected=jnp.array(False))
         # step boundary: the swing foot has landed
         boundary = (t - s.t0) >= step_duration(p, s)

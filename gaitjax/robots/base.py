@@ -13,12 +13,12 @@ from __future__ import annotations
 import functools
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Mapping
+from typing import Any, Callable, Mapping, NamedTuple
 
 import numpy as np
 
 from gaitjax.errors import UserError
-from gaitjax.params import ParamSpec
+from gaitjax.params import ModelParam, ParamSpec  # noqa: F401 (ModelParam: a robot's field overrides)
 
 #: models/ at the root of the source tree; an installed package carries a copy (see pyproject).
 _MODELS_DIRS = (Path(__file__).resolve().parents[2] / "models",
@@ -50,13 +50,38 @@ class MotorModel:
     torque_limit: float
     regen: bool = False
 
+    def torque_bounds(self, omega):
+        """Speed-dependent torque bounds ``(lo, hi)`` (N m) at joint speeds ``omega``, or None
+        where only the symmetric ``torque_limit`` applies (this base model). Static: a motor
+        model either has bounds or not."""
+        del omega
+        return None
 
-@dataclass(frozen=True)
-class ModelParam:
-    """A sweepable override of mjx.Model fields: ``apply(mx, value) -> mx`` (pure, traced)."""
 
-    spec: ParamSpec
-    apply: Callable
+class Tick(NamedTuple):
+    """What the rollout hands a robot's per-tick metric hook, after the physics step.
+
+    Attributes:
+      i: control tick index (int32 scalar); t: its start time (s); dt: the control step (s).
+      in_window: the tick lies in the steady-state metrics window (bool scalar).
+      d: ``mjx.Data`` after the step; mx: the ``mjx.Model`` the step used (this tick's).
+      torque: (nu,) applied torques (N m); targets: the gait's ``Targets``.
+      gait_state: the gait's state after this tick's ``gait.step``.
+      sensors: what :meth:`Robot.sense` read before the step.
+      physics: the robot's physics state after :meth:`Robot.act`.
+    """
+
+    i: Any
+    t: Any
+    dt: float
+    in_window: Any
+    d: Any
+    mx: Any
+    torque: Any
+    targets: Any
+    gait_state: Any
+    sensors: Any
+    physics: Any
 
 
 @dataclass(frozen=True, eq=False)
@@ -99,6 +124,76 @@ class Robot:
     servo_defaults: Mapping[str, float] = field(default_factory=dict)
     model_params: tuple[ModelParam, ...] = ()
     description: str = ""
+    #: constant power of everything but the motors (W): part of the total power of f_e
+    p_electronics: float = 0.0
+    #: default per-motor power threshold (W) of f_h, RHex eq. (7); None: the robot has no f_h
+    p_threshold: float | None = None
+
+    # ---- physics hooks ------------------------------------------------------------------
+    # The one scanned tick (gaitjax.rollout) calls these; each is pure and jittable and a no-op
+    # here, so a robot adds its own physics by overriding them, never by a rollout of its own.
+    # ``params`` is the rollout's nested parameter pytree; ``mx``/``d`` are mjx.Model/mjx.Data.
+    # Python branching is only on static facts (the robot's fields, ``extras``).
+
+    def start(self, mx, d, params, gait, gait_state):
+        """The ``mjx.Data`` a rollout starts from: ``d`` holds the standing pose and the random
+        initial base velocity; a robot may move the pose or run ``mjx.forward`` here."""
+        del mx, params, gait, gait_state
+        return d
+
+    def physics_init(self, mx, d, params):
+        """Initial state (a pytree of arrays) of the robot's own per-tick physics."""
+        del mx, d, params
+        return ()
+
+    def sense(self, mx, d, params, physics) -> dict:
+        """Extra sensing before the gait's step: a dict of arrays, the gait's ``obs.sensors``."""
+        del mx, d, params, physics
+        return {}
+
+    def act(self, mx, d, params, physics, sensors, targets):
+        """What acts on the model or data this tick, before ``mjx.step`` (``d.ctrl`` holds the
+        torques already): returns ``(mx for this step, d, physics)``."""
+        del params, sensors, targets
+        return mx, d, physics
+
+    def path_direction(self, mx, heading):
+        """Unit (2,) direction f_t (RHex eq. (8)) measures the deviation along: on a floor
+        tilted by gravity the in-plane uphill direction, on level ground sideways."""
+        import jax.numpy as jnp
+
+        gxy = mx.opt.gravity[:2]
+        slope = jnp.sqrt(jnp.sum(gxy ** 2))
+        lateral = jnp.array([-heading[1], heading[0]])
+        return jnp.where(slope > 1e-6, -gxy / jnp.maximum(slope, 1e-12), lateral)
+
+    @property
+    def extra_metrics(self) -> tuple:
+        """:class:`~gaitjax.params.MetricSpec` of the robot's own per-rollout metrics."""
+        return ()
+
+    def metrics_init(self, mx, d, params, extras: bool):
+        """Initial accumulator (a pytree) of the robot's own metrics; ``extras`` (static) asks
+        for the large per-rollout extras (force histograms, ...) as well."""
+        del mx, d, params, extras
+        return ()
+
+    def metrics_update(self, params, macc, acc, tick: Tick, extras: bool):
+        """Fold one tick into the robot's accumulator; may also amend the common accumulator
+        ``acc`` (:class:`gaitjax.metrics.Acc`: a robot-specific fall). Returns ``(macc, acc)``."""
+        del params, tick, extras
+        return macc, acc
+
+    def metrics_finalize(self, params, macc, acc, gait_state, extras: bool):
+        """``(metrics, extras)``: the robot's own metrics (its :attr:`extra_metrics`, scalars) and,
+        when ``extras``, its per-rollout extras (arrays), from the final accumulators."""
+        del params, macc, acc, gait_state, extras
+        return {}, {}
+
+    def frame(self, tick: Tick) -> dict:
+        """What a recorded frame carries besides the common fields (sensors, forces, ...)."""
+        del tick
+        return {}
 
     @functools.cached_property
     def path(self) -> Path:

@@ -43,8 +43,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from gaitjax.metrics import biped as MB
 from gaitjax.params import ParamSpec
 from gaitjax.robots.base import ModelParam, MotorModel, Robot
+from gaitjax.terrain import rot_y as _rot_y
 
 L1 = 0.10  #: thigh, hip point to knee (m)
 L2 = 0.10  #: shank, knee to ankle point (m)
@@ -58,31 +60,21 @@ REACH_MARGIN = 0.004
 #: a sole carrying less than this normal force (N) is not loaded (B6)
 FZ_MIN = 1.0
 STAND_HEIGHT = 0.205  #: waist (hip points) above the floor, standing (m)
+#: the hard ground's and the yielding ground's contact solref (time constant s, damping ratio):
+#: a course's softness 0 is hard, 1 the yielding ground (cardboard)
+HARD = (0.01, 1.0)
+YIELDING = (0.065, 0.4)
 SIDES = ("R", "L")  #: leg order; R at y = -HIP_Y
 JOINTS = ("hip_yaw", "hip_roll", "hip_pitch", "knee", "ankle_pitch", "ankle_roll")
 
 
-class BipedObs(NamedTuple):
-    """:class:`gaitjax.gaits.base.Obs` plus the biped's sensed quantities.
+class WalkAcc(NamedTuple):
+    """The biped's own metric accumulators."""
 
-    Attributes (as Obs): t, q, qd, base_pos, base_quat, base_vel, base_angvel; and
-      zmp: (2,) ZMP in the world (m), (B6); where no sole is loaded, the base position.
-      zmp_dev: (2,) ZMP offset from the loaded soles' centre (m), (B7), x along the walk.
-      angmom: () angular momentum about the CoM, about the right-pointing axis (kg m^2/s), (B8).
-      fz: (2,) normal force on each sole (N), R, L.
-    """
-
-    t: jax.Array
-    q: jax.Array
-    qd: jax.Array
-    base_pos: jax.Array
-    base_quat: jax.Array
-    base_vel: jax.Array
-    base_angvel: jax.Array
-    zmp: jax.Array
-    zmp_dev: jax.Array
-    angmom: jax.Array
-    fz: jax.Array
+    e_sup: jax.Array  #: (3,) supplemented energy so far: total, sagittal, lateral (N m)
+    vw_prev: tuple  #: the links' CoM and angular velocities (n, 3) at the last tick
+    walk: jax.Array  #: torso progress along the walk until done or fallen (m)
+    x_start: jax.Array  #: torso x at the start (m)
 
 
 def leg_ik(r):
@@ -136,12 +128,124 @@ class Biped(Robot):
     sole_sites: tuple[str, ...] = ()
     sole_centres: tuple[str, ...] = ()
     ft_sensors: tuple[tuple[str, str], ...] = ()
+    stand_height: float = STAND_HEIGHT
+    ankle_height: float = ANKLE_HEIGHT
+    hip_y: float = HIP_Y
 
-    def evaluator_class(self):
-        """The rollout that senses ZMP and angular momentum and accumulates supplemented energy."""
-        from gaitjax.studies.biped_rollout import BipedEvaluator
+    # ---- the humanoid legs (gaitjax.protocol.HumanoidLegs), for the sensor-based gaits -----
+    def legs_ik(self, waist, ankles):
+        return legs_ik(waist, ankles)
 
-        return BipedEvaluator
+    def com_model(self, waist, ankles):
+        return com_model(waist, ankles)
+
+    def waist_for_com(self, com, ankles):
+        return waist_for_com(com, ankles)
+
+    @property
+    def extra_metrics(self) -> tuple:
+        return MB.WALK_METRICS
+
+    # ---- physics hooks (called by gaitjax.rollout's one scanned tick) --------------------------
+    def start(self, mx, d, params, gait, gait_state):
+        """The standing pose, with ``mjx.forward`` for the first tick's sensors."""
+        from mujoco import mjx
+
+        return mjx.forward(mx, d)
+
+    def sense(self, mx, d, params, physics) -> dict:
+        """The selector's inputs: ``zmp`` (2,) and ``zmp_dev`` (2,) m, (B5)-(B7), ``angmom`` ()
+        kg m^2/s, (B8), and the soles' normal forces ``fz`` (2,) N."""
+        sites = jnp.asarray(self.site_ids)
+        zmp, dev, fz = zmp_and_deviation(d.sensordata, d.site_xpos[sites], d.site_xmat[sites].reshape(-1, 3, 3),
+                                         jnp.asarray(self.ft_adr), d.qpos[:3])
+        return {"zmp": zmp, "zmp_dev": dev, "angmom": sagittal_angmom(d.sensordata, jnp.asarray(self.angmom_adr)),
+                "fz": fz}
+
+    def course(self, mx, d, params):
+        """This tick's model on the course: the slope by the torso's position (gravity tilted as
+        ``terrain.climb`` does, R_y(a) g), each sole-floor pair's softness by its sole's position
+        (solref interpolated from :data:`HARD` to :data:`YIELDING`). Returns (mx, slope)."""
+        cp = params["course"]
+        dtype = d.qpos.dtype
+        second = d.qpos[0] > cp["x_switch"]
+        slope = jnp.where(second, cp["slope2"], cp["slope1"])
+        g_vec = _rot_y(slope).astype(dtype) @ mx.opt.gravity
+        n_pair = self.mj_model.npair
+        pair_side = jnp.asarray(np.repeat([0, 1], n_pair // 2))  # pairs: R soles then L soles
+        sole_x = d.site_xpos[jnp.asarray(self.site_ids)[2:], 0]
+        soft = jnp.where(sole_x > cp["x_switch"], cp["soft2"], cp["soft1"])[pair_side]
+        sr = mx.pair_solref.at[:, 0].set(HARD[0] + (YIELDING[0] - HARD[0]) * soft)
+        sr = sr.at[:, 1].set(HARD[1] + (YIELDING[1] - HARD[1]) * soft)
+        return mx.replace(opt=mx.opt.replace(gravity=g_vec), pair_solref=sr), slope
+
+    def physics_init(self, mx, d, params):
+        return jnp.zeros((), d.qpos.dtype)  # the slope under the torso at the last tick
+
+    def act(self, mx, d, params, physics, sensors, targets):
+        mxt, slope = self.course(mx, d, params)
+        return mxt, d, slope
+
+    def path_direction(self, mx, heading):
+        return jnp.array([-heading[1], heading[0]])  # the course's slopes are per tick: level here
+
+    def _links(self):
+        return jnp.arange(1, self.mj_model.nbody)
+
+    def _link_vel(self, d):
+        links = self._links()
+        cv = d.cvel[links]
+        w = cv[:, :3]
+        v = cv[:, 3:] + jnp.cross(w, d.xipos[links] - d.subtree_com[1])
+        return v, w
+
+    def metrics_init(self, mx, d, params, extras: bool):
+        dtype = d.qpos.dtype
+        return WalkAcc(jnp.zeros(3, dtype), self._link_vel(d), jnp.zeros((), dtype), d.qpos[0])
+
+    def metrics_update(self, params, macc, acc, tick, extras: bool):
+        """Supplemented energy, biped eqs. (1)-(4), and walk progress, while the sensor-based gait
+        (its state's ``t_done``) walks and the robot is up."""
+        d, dt = tick.d, tick.dt
+        links = self._links()
+        v, w = self._link_vel(d)
+        a_lin, a_ang = (v - macc.vw_prev[0]) / dt, (w - macc.vw_prev[1]) / dt
+        R = d.ximat[links].reshape(-1, 3, 3)
+        inertia_w = jnp.einsum("nij,nj->ni", R * R, tick.mx.body_inertia[links])
+        p_tot, p_sag, p_lat = MB.supplemented_power(tick.mx.body_mass[links], inertia_w, v, w, a_lin, a_ang,
+                                                    tick.mx.opt.gravity)
+        walking = (tick.t < tick.gait_state.t_done) & ~acc.fell & ~acc.diverged
+        p3 = jnp.stack([p_tot, p_sag, p_lat])
+        e_sup = macc.e_sup + jnp.where(walking & jnp.all(jnp.isfinite(p3)), p3, 0.0) * dt  # biped eq. (4)
+        walk = jnp.where(walking, d.qpos[0] - macc.x_start, macc.walk)
+        return WalkAcc(e_sup, (v, w), walk, macc.x_start), acc
+
+    def metrics_finalize(self, params, macc, acc, gait_state, extras: bool):
+        """The walk's metrics (:data:`gaitjax.metrics.biped.WALK_METRICS`) from the accumulator and
+        the sensor-based gait's final state (steps per module, transitions, defensive fall)."""
+        gs, walk, e_sup = gait_state, macc.walk, macc.e_sup
+        dtype = walk.dtype
+        steps = gs.n_gait
+        done = jnp.isfinite(gs.t_done)
+        success = done & ~acc.fell & ~acc.diverged & ~gs.defensive
+        e_tot = e_sup[0]
+        return dict(
+            success=success.astype(jnp.int8),
+            walk_time=jnp.where(done, gs.t_done, jnp.inf),
+            walk_distance=walk,
+            walk_speed=jnp.where(done, walk / jnp.where(done, gs.t_done, 1.0), 0.0),
+            e_sup=e_tot, e_sup_sag=e_sup[1], e_sup_lat=e_sup[2],
+            e_step=e_tot / jnp.maximum(jnp.sum(steps), 1).astype(dtype),
+            efficiency=jnp.where(e_tot > 0, walk / jnp.where(e_tot > 0, e_tot, 1.0), 0.0),
+            steps_static=steps[0].astype(dtype), steps_mpg=steps[1].astype(dtype), steps_mlip=steps[2].astype(dtype),
+            transitions=gs.n_trans.astype(dtype),
+            defensive=gs.defensive.astype(jnp.int8),
+        ), {}
+
+    def frame(self, tick) -> dict:
+        s = tick.sensors
+        return {"zmp": s["zmp"], "zmp_dev": s["zmp_dev"], "angmom": s["angmom"], "fz": s["fz"],
+                "com": tick.d.subtree_com[1], "slope": tick.physics}
 
     @property
     def ft_adr(self) -> np.ndarray:
@@ -236,7 +340,7 @@ def _make() -> Biped:
     def mass_scale(mx, s):
         return mx.replace(body_mass=mx.body_mass.at[1].multiply(s))
 
-    # the course (gaitjax.studies.biped_rollout applies it each control tick, by position)
+    # the course (the robot's act hook applies it each control tick, by position)
     course = (
         ParamSpec("course.x_switch", 100.0, "m", -10.0, 1000.0, "where the second surface begins (along the walk)"),
         ParamSpec("course.slope1", 0.0, "rad", -0.5, 0.5, "slope of the first surface, rising along the walk",
@@ -258,7 +362,7 @@ def _make() -> Biped:
 
 BIPED = _make()
 
-__all__ = ["BIPED", "Biped", "BipedObs", "JOINTS", "SIDES", "com_model", "leg_ik", "legs_ik", "sagittal_angmom",
+__all__ = ["BIPED", "Biped", "HARD", "WalkAcc", "YIELDING", "JOINTS", "SIDES", "com_model", "leg_ik", "legs_ik", "sagittal_angmom",
            "sole_zmp", "stand_qpos", "stand_targets", "waist_for_com", "zmp_and_deviation"]
 
 

@@ -21,6 +21,7 @@ The passive leg spring (slide joint along the leg) is documented in the MJCF: 25
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -57,24 +58,32 @@ class DCMotor(MotorModel):
 
 @dataclass(frozen=True, eq=False)
 class Hexapod(Robot):
-    """A :class:`Robot` with what RHex adds: electronics power, f_h's threshold and a ground.
+    """A :class:`Robot` with what RHex adds: f_h's threshold and a bumpy ground.
 
     Attributes:
-      p_electronics: constant power of everything but the motors (W), part of f_e's total power.
       p_threshold: default per-motor power threshold of f_h, eq. (7) (W).
       foot_geoms: the foot sphere geoms, leg order.
       foot_pairs: the foot-floor contact pairs, leg order.
+
+    Physics hooks: the ground's bumps (:class:`gaitjax.terrain.Ground`) of this rollout's
+    ``terrain.patch`` are drawn once (:meth:`physics_init`) and raise the floor under each foot
+    every tick (:meth:`act`), with the height of ``terrain.kind``.
     """
 
-    p_electronics: float = 0.0
-    p_threshold: float = 10.0
+    p_threshold: float | None = 10.0
     foot_geoms: tuple[str, ...] = ()
     foot_pairs: tuple[str, ...] = ()
 
-    @property
+    @functools.cached_property
     def ground(self) -> Ground:
         m = self.mj_model
         return Ground([m.pair(p).id for p in self.foot_pairs], [m.geom(g).id for g in self.foot_geoms])
+
+    def physics_init(self, mx, d, params):
+        return self.ground.init(params["terrain"]["patch"], d.qpos.dtype)
+
+    def act(self, mx, d, params, physics, sensors, targets):
+        return self.ground.update(mx, d, physics, params["terrain"]["kind"]), d, physics
 
 
 def stand_qpos() -> np.ndarray:
@@ -131,11 +140,6 @@ def _make(name: str, payload: float, description: str) -> Hexapod:
 
 RHEX = _make("rhex", 0.0, "RHex-like hexapod 1.0, 7.0 kg, six full-rotation hips, compliant legs")
 RHEX_V15 = _make("rhex-v1.5", V1_5_PAYLOAD, "RHex-like hexapod 1.5, 8.2 kg (1.2 kg payload on the chassis)")
-
-
-def torque_bounds_or_none(motor):
-    """(R1) for a motor with a supply voltage; None for others."""
-    return motor.torque_bounds if isinstance(motor, DCMotor) else None
 
 
 __all__ = ["DCMotor", "Hexapod", "LEGS", "RHEX", "RHEX_V15"]

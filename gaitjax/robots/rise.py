@@ -9,7 +9,7 @@ wall holds the foot up (the foot pulls the robot up the wall).
 
 The wall angle is a batched override of gravity, ``rise.wall`` (rad from horizontal; 75 deg
 the seed's test wall, 90 deg vertical). The surface friction of the feet is ``rise.friction``
-(the six foot-wall contact pairs). The grip (:mod:`gaitjax.studies.climbing` applies it each
+(the six foot-wall contact pairs). The grip (the robot's :meth:`Climber.act` hook applies it each
 control tick) is MuJoCo's adhesion actuator done by hand, as MJX lacks adhesion:
 
 - a foot *grips* while its wing is commanded onto the wall (wing target <= 0, i.e. from
@@ -32,12 +32,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+from gaitjax.protocol import Obs
+from gaitjax.metrics import rise as MR
 from gaitjax.params import ParamSpec
 from gaitjax.robots.base import ModelParam, MotorModel, Robot
 
@@ -54,23 +56,35 @@ FALL_SLIDE = 0.15
 FALL_OFF = 0.20
 
 
-class ForceObs(NamedTuple):
-    """:class:`gaitjax.gaits.base.Obs` plus what RiSE's feet sense.
 
-    Attributes (as Obs): t, q, qd, base_pos, base_quat, base_vel, base_angvel; and
-      traction: (6,) fore-aft traction of each foot (N), leg order, positive holding the robot up.
-      gripping: (6,) whether each foot grips (1.0) or not (0.0).
-    """
+class Grip(NamedTuple):
+    """The grip's per-tick state (leg order)."""
 
-    t: jax.Array
-    q: jax.Array
-    qd: jax.Array
-    base_pos: jax.Array
-    base_quat: jax.Array
-    base_vel: jax.Array
-    base_angvel: jax.Array
-    traction: jax.Array
-    gripping: jax.Array
+    torn: jax.Array  #: (6,) bool: spines torn out, until the foot is lifted
+    holds: jax.Array  #: (6,) bool: the foot was pulled onto the wall this tick
+    new_tear: jax.Array  #: (6,) bool: the foot tore out this tick
+
+
+class ClimbAcc(NamedTuple):
+    """The climber's own metric accumulators."""
+
+    x0: jax.Array  #: where the body started along the wall (m)
+    n_tears: jax.Array  #: tear-outs over the rollout, until a fall
+    grip_time: jax.Array  #: (6,) time each foot gripped in the window (s)
+    profile: Any  #: :class:`gaitjax.metrics.rise.Profile`, or () without extras
+
+
+def traction_of(robot, d):
+    """Fore-aft traction (6,) N of each foot: the sensor force, into the world, along the body's
+    axis projected on the wall (z = 0), signed positive when the wall holds the foot up."""
+    adr = jnp.asarray(robot.sensor_adr)
+    f_site = d.sensordata[adr]  # (6, 3): force on the leg from the foot, in the site frame
+    rot = d.site_xmat[jnp.asarray(robot.foot_site_ids)].reshape(-1, 3, 3)
+    f_world = jnp.einsum("nij,nj->ni", rot, f_site)
+    ax = jnp.asarray(d.xmat[robot.base_id]).reshape(3, 3)[:, 0]
+    fwd = ax * jnp.array([1.0, 1.0, 0.0], ax.dtype)
+    fwd = fwd / jnp.maximum(jnp.linalg.norm(fwd), 1e-9)
+    return -(f_world @ fwd)  # the sensor reads the foot's push on the leg: minus the wall's hold
 
 
 def wall_gravity(angle):
@@ -92,11 +106,87 @@ class Climber(Robot):
     force_sensors: tuple[str, ...] = ()
     wing_joints: tuple[str, ...] = ()
 
-    def evaluator_class(self):
-        """The rollout that adds grip, traction sensing and climbing falls."""
-        from gaitjax.studies.climbing import ClimbingEvaluator
+    # ---- physics hooks (called by gaitjax.rollout's one scanned tick) --------------------------
+    def start(self, mx, d, params, gait, gait_state):
+        """Start in the gait's pose: the joints where the gait puts them at its start (its targets
+        once any start-up ramp is over, the clock not advanced), the body lowered onto the wall
+        until its lowest foot touches, then ``mjx.forward`` for the first tick's sensors. Starting
+        in the gait's pose, rather than blending into it while gripping, spares the feet the
+        start-up transient."""
+        from mujoco import mjx
 
-        return ClimbingEvaluator
+        qpos0, dtype = d.qpos, d.qpos.dtype
+        n = len(self.legs)
+        z = jnp.zeros((self.nu,), dtype)
+        obs = Obs(jnp.asarray(1e3, dtype), z, z, qpos0[:3], qpos0[3:7], jnp.zeros(3), jnp.zeros(3),
+                  {"traction": jnp.zeros(n), "gripping": jnp.ones(n)})
+        _, tgt = gait.step(params[gait.name], gait_state, obs, 0.0)
+        qpos = qpos0.at[jnp.asarray(self.act_qpos)].set(tgt.q.astype(dtype))
+        dk = mjx.kinematics(mx, d.replace(qpos=qpos))
+        gap = jnp.min(dk.site_xpos[jnp.asarray(self.foot_site_ids), 2]) - self.foot_radius
+        return mjx.forward(mx, d.replace(qpos=qpos.at[2].add(-gap)))
+
+    def physics_init(self, mx, d, params):
+        off = jnp.zeros(len(self.legs), bool)
+        return Grip(off, off, off)
+
+    def _touching(self, d):
+        return d.site_xpos[jnp.asarray(self.foot_site_ids), 2] - self.foot_radius < GRIP_GAP
+
+    def sense(self, mx, d, params, physics) -> dict:
+        """``traction`` (6,) N, positive holding the robot up, and ``gripping`` (6,) 0/1."""
+        gripping = self._touching(d) & ~physics.torn
+        return {"traction": traction_of(self, d), "gripping": gripping.astype(d.qpos.dtype)}
+
+    def act(self, mx, d, params, physics, sensors, targets):
+        """The grip: pressed feet that touch the wall hold on until overloaded."""
+        rp = params["rise"]
+        touching = self._touching(d)
+        pressed = targets.q[jnp.asarray(self.wing_act)] <= 0.0
+        over = sensors["traction"] > rp["load_limit"]
+        new_tear = pressed & ~physics.torn & over & touching
+        torn = (physics.torn | new_tear) & pressed  # lifting the foot resets the spines
+        holds = pressed & touching & ~torn
+        xfrc = jnp.zeros_like(d.xfrc_applied).at[jnp.asarray(self.foot_body_ids), 2].set(
+            -rp["grip"] * holds.astype(d.qpos.dtype))
+        return mx, d.replace(xfrc_applied=xfrc), Grip(torn, holds, new_tear)
+
+    def path_direction(self, mx, heading):
+        """On the wall, f_t measures the drift sideways to the climb (the wall's tilt is not a
+        hillside to traverse)."""
+        return jnp.array([-heading[1], heading[0]])
+
+    def metrics_init(self, mx, d, params, extras: bool):
+        dtype = d.qpos.dtype
+        n = len(self.legs)
+        prof = MR.profile_init(n, dtype) if extras else ()
+        return ClimbAcc(d.qpos[0], jnp.zeros((), dtype), jnp.zeros(n, dtype), prof)
+
+    def metrics_update(self, params, macc, acc, tick, extras: bool):
+        """Climbing falls (sliding down, coming off the wall), tear-outs, grip time and, with
+        extras, the force profile by leg phase psi_i = phi - rho_i of the offsets gait."""
+        dtype = tick.d.qpos.dtype
+        pos = tick.d.qpos[:3]
+        ok = ~acc.diverged
+        slid = ok & ((pos[0] < macc.x0 - FALL_SLIDE) | (pos[2] > FALL_OFF))
+        acc = acc._replace(fell=acc.fell | slid, t_fall=jnp.where(slid & ~acc.fell, tick.t + tick.dt, acc.t_fall))
+        up = (ok & ~acc.fell).astype(dtype)
+        w = tick.in_window.astype(dtype) * up
+        g = tick.physics
+        prof = macc.profile
+        if extras:  # static
+            prof = MR.profile_update(prof, tick.gait_state.phi - tick.gait_state.rho, tick.sensors["traction"], w)
+        return ClimbAcc(macc.x0, macc.n_tears + up * jnp.sum(g.new_tear.astype(dtype)),
+                        macc.grip_time + w * g.holds.astype(dtype) * tick.dt, prof), acc
+
+    def metrics_finalize(self, params, macc, acc, gait_state, extras: bool):
+        if not extras:
+            return {}, {}
+        return {}, dict(macc.profile._asdict(), n_tears=macc.n_tears, grip_time=macc.grip_time,
+                         rho=gait_state.rho)
+
+    def frame(self, tick) -> dict:
+        return {"traction": tick.sensors["traction"], "grip": tick.physics.holds}
 
     # ---- static index arrays -----------------------------------------------------------
     @property
@@ -175,4 +265,4 @@ def _make() -> Climber:
 
 RISE = _make()
 
-__all__ = ["Climber", "ForceObs", "LEGS", "RISE", "wall_gravity"]
+__all__ = ["ClimbAcc", "Climber", "Grip", "LEGS", "RISE", "traction_of", "wall_gravity"]

@@ -1,7 +1,7 @@
 """The biped seed's experiments in batch (sections 5.2 and 6): Table 1, the two courses with the
 gait selector, Table 3 and traces like Figs. 7 and 8.
 
-Every experiment is rows of one compiled :class:`~gaitjax.studies.biped_rollout.BipedEvaluator`
+Every experiment is rows of one compiled :class:`~gaitjax.rollout.Evaluator` of the biped
 (robot ``biped``, gait ``sbg``), evaluated in chunks of at most :data:`CHUNK` rollouts:
 
 - **Table 1**: each module alone (``sbg.mode`` static / mpg / mlip) on even ground, a 5-degree
@@ -125,7 +125,7 @@ def course_rows(trials: int, seed: int):
 
 def summarise(res, labels, keys):
     """Per label group: success count, trials, and means over the successful trials."""
-    from gaitjax.studies.biped_rollout import evaluation_index
+    from gaitjax.metrics.biped import evaluation_index
 
     out = {}
     lab = np.array(["/".join(x) for x in labels])
@@ -154,14 +154,15 @@ def write_group(h5, name, res, labels, summary, label_names=None, attrs=None):
     import json
 
     from gaitjax.registry import REGISTRY
-    from gaitjax.studies.biped_rollout import BipedEvaluator
+    from gaitjax.robots.biped import BIPED
+    from gaitjax.rollout import metric_specs
     from gaitjax import netcdf
 
     g = h5.require_group(name)
     for k in list(g):
         del g[k]
     n = len(labels)
-    specs = {m.name: m for m in BipedEvaluator.METRICS}
+    specs = {m.name: m for m in metric_specs(BIPED)}
     param_set = REGISTRY.param_set("biped", "sbg")
     row_doc = "rollout: one randomised trial of one condition"
     row = netcdf.scale(g, "row", np.arange(n, dtype=np.int64), long_name=row_doc)
@@ -288,6 +289,8 @@ def traces(ev, seed: int):
     defaults = ev.param_set.defaults()
     flat = {n: np.array([r.get(n, defaults[n]) for r in rows], np.float32) for n in names}
     out, tr = ev.record(flat, rollout_keys(seed, [0, 1]))
+    gs = tr.pop("gait_state")  # the selector's state in each frame: what the traces show of it
+    tr.update(gait=gs.g, step=gs.k, selected=gs.selected, avg=gs.avg, com_ref=gs.com)
     return ev.time, out, tr
 
 

@@ -14,7 +14,7 @@ tear out, ``rise.load_limit``); the force pulling a gripping foot onto the wall 
   (gain ``--k-c``): eq. (5).
 
 Force profiles by leg phase (Figs. 8-9) are pooled over each controller's trials from the
-rollouts' on-line histograms (:mod:`gaitjax.studies.climbing`): mean, quartiles and Tukey bounds
+rollouts' on-line histograms (:mod:`gaitjax.metrics.rise`): mean, quartiles and Tukey bounds
 per 0.1 of leg phase for each leg, computed over the metrics window (after ``--settle``) of
 rollouts that have not fallen. The inter-quartile range is compared over the stance bins
 (leg phase 0 to ``offsets.duty``, where the desired force is full).
@@ -87,7 +87,7 @@ def run(*, trials: int = 32, duration: float = 8.0, settle: float = 2.0, seed: i
         k_p: float = 0.005, log=print):
     """Run the study; returns {wall_deg: {controller: {"metrics", "extras", "stats"}}, ...}."""
     from gaitjax.rollout import get_evaluator, rollout_keys
-    from gaitjax.studies.climbing import profile_stats
+    from gaitjax.metrics.rise import profile_stats
 
     if trials < 1:
         raise UserError(f"--trials must be positive, got {trials}")
@@ -174,7 +174,7 @@ def write_h5(path: str, results) -> None:
 
     from gaitjax.registry import REGISTRY
     from gaitjax.rollout import metrics_for
-    from gaitjax.studies.climbing import FORCE_BIN, FORCE_RANGE, N_PHASE, force_edges
+    from gaitjax.metrics.rise import FORCE_BIN, FORCE_RANGE, N_PHASE, force_edges
 
     metric_specs = {m.name: m for m in metrics_for("rise")}
     param_set = REGISTRY.param_set("rise", "offsets")

@@ -46,7 +46,6 @@ import jax
 import jax.numpy as jnp
 
 from gaitjax.params import MetricSpec
-from gaitjax.robots.base import MotorModel
 
 G = 9.81
 #: the seed's trial distance for f_h and f_t (m): 2 m climbs and traversals
@@ -102,19 +101,19 @@ def metric_params(robot) -> tuple:
     """Parameters of the costs a robot's rollouts take: f_h's threshold, for robots that set one."""
     from gaitjax.params import ParamSpec
 
-    if not hasattr(robot, "p_threshold"):
+    if robot.p_threshold is None:
         return ()
     return (ParamSpec("cost.p_threshold", float(robot.p_threshold), "W", 0.0, 1e4,
                       "per-motor electrical power above which f_h, eq. (7), accumulates"),)
 
 
-def motor_power_each(torque, qd, motor: MotorModel):
+def motor_power_each(torque, qd, motor):
     """Electrical power of each motor (W), clipped at 0 without regeneration, (M1)."""
     elec = torque * qd + motor.resistance * (torque / motor.k_t) ** 2
     return elec if motor.regen else jnp.maximum(elec, 0.0)
 
 
-def motor_power(torque, qd, motor: MotorModel):
+def motor_power(torque, qd, motor):
     """Electrical and positive mechanical power (W), summed over motors, (M1)-(M2).
 
     Electrical: P = tau omega + R (tau / k_t)^2 per motor, clipped at 0 per motor unless the
@@ -132,7 +131,7 @@ def up_z(quat):
     return 1.0 - 2.0 * (quat[1] ** 2 + quat[2] ** 2)
 
 
-def acc_update(acc: Acc, *, t, in_window, before_window, qpos, qvel, torque, qd, motor: MotorModel,
+def acc_update(acc: Acc, *, t, in_window, before_window, qpos, qvel, torque, qd, motor,
                dt, fall_height, fall_tilt_cos, p_threshold=jnp.inf) -> Acc:
     """Fold one control tick into the accumulator (all branches are selects: no host syncs)."""
     finite = jnp.all(jnp.isfinite(qpos)) & jnp.all(jnp.isfinite(qvel)) & (jnp.max(jnp.abs(qvel)) < DIVERGENCE_SPEED)
