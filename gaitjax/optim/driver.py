@@ -33,8 +33,7 @@ import dataclasses
 import functools
 import math
 import time
-from dataclasses import dataclass
-from typing import Any, Callable, Mapping, NamedTuple, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import jax
 import jax.numpy as jnp
@@ -44,111 +43,13 @@ from gaitjax.errors import UserError
 from gaitjax.optim import bounds as _bounds
 from gaitjax.optim._precision import x64
 from gaitjax.optim.cmaes import cmaes, default_popsize
+from gaitjax.optim.lockstep import CostFn, evaluate_rows, run_steps, run_together, sent_costs
+from gaitjax.optim.records import Archive, GenerationInfo, History, OptimizeResult, Recorder, Run
 from gaitjax.optim.nelder_mead import REFLECT, nelder_mead
 from gaitjax.optim.termination import RunMonitor, Termination
 
-CostFn = Callable[[np.ndarray], Any]
-
 #: reasons that end the whole optimisation, not only one run
 GLOBAL_STOPS = ("ftarget", "max_evals", "timeout", "callback", "max_restarts")
-
-
-class Archive(NamedTuple):
-    """Every evaluated sample, in evaluation order (N rows in total).
-
-    Attributes:
-      samples: (N, n) float64 phenotypes (the points given to ``cost_fn``).
-      costs: (N,) float64 costs; non-finite costs are stored as ``+inf``.
-      generation: (N,) int generation of the sample within its run (0-based).
-      restart: (N,) int run index (0 for the first run).
-    """
-
-    samples: np.ndarray
-    costs: np.ndarray
-    generation: np.ndarray
-    restart: np.ndarray
-
-
-class History(NamedTuple):
-    """One row per generation (G rows; for Nelder-Mead, per ask/tell step).
-
-    Attributes:
-      restart, generation: (G,) run index and generation within the run.
-      evals: (G,) evaluations used so far, all runs together.
-      popsize: (G,) rows evaluated in this generation.
-      best, median: (G,) best and median cost of this generation.
-      best_so_far: (G,) best cost over all runs so far.
-      sigma: (G,) CMA-ES step size; Nelder-Mead: simplex diameter (max-norm, genotype).
-      mean: (G, n) CMA-ES mean; Nelder-Mead: best vertex (phenotypes).
-      condition: (G,) CMA-ES cond(C); Nelder-Mead: nan.
-    """
-
-    restart: np.ndarray
-    generation: np.ndarray
-    evals: np.ndarray
-    popsize: np.ndarray
-    best: np.ndarray
-    median: np.ndarray
-    best_so_far: np.ndarray
-    sigma: np.ndarray
-    mean: np.ndarray
-    condition: np.ndarray
-
-
-@dataclass(frozen=True)
-class Run:
-    """One (re)start: its regime (``"first"``, ``"ipop"``, ``"large"``, ``"small"``, ``"nm"``),
-    population, initial step size (scalar), generations, evaluations, best cost, final mean
-    (phenotype) and the reasons it stopped."""
-
-    index: int
-    regime: str
-    popsize: int
-    sigma0: float
-    generations: int
-    evals: int
-    best_cost: float
-    x_mean: np.ndarray
-    stop: tuple[str, ...]
-
-
-@dataclass(frozen=True)
-class OptimizeResult:
-    """What :func:`minimize` and :func:`minimize_nelder_mead` return.
-
-    Attributes:
-      x, cost: best sample evaluated (phenotype) and its cost (``inf`` if none was finite).
-      x_mean: final mean (CMA-ES) or best vertex (Nelder-Mead) of the run that found ``x``.
-      evals, generations: totals over all runs.
-      stop: why the optimisation ended (the last run's reasons, then the global one if any).
-      runs: one :class:`Run` per (re)start.
-      archive, history: see :class:`Archive`, :class:`History`.
-      wall_time: seconds.
-      method: ``"cmaes"`` or ``"nelder_mead"``.
-    """
-
-    x: np.ndarray
-    cost: float
-    x_mean: np.ndarray
-    evals: int
-    generations: int
-    stop: tuple[str, ...]
-    runs: tuple[Run, ...]
-    archive: Archive
-    history: History
-    wall_time: float
-    method: str
-
-
-class GenerationInfo(NamedTuple):
-    """Passed to ``callback`` after every generation; return ``True`` to stop everything."""
-
-    restart: int
-    generation: int
-    evals: int
-    best_so_far: float
-    popsize: int
-    sigma: float
 
 
 # ---------------------------------------------------------------------------------------------
@@ -207,167 +108,8 @@ def _apply_overrides(p, overrides: Mapping[str, float] | None):
     return p._replace(**{k: jnp.asarray(float(v), dtype=dtype) for k, v in overrides.items()})
 
 
-def _call(cost_fn: CostFn, P: np.ndarray) -> np.ndarray:
-    out = np.asarray(cost_fn(np.array(P, dtype=np.float64)), dtype=np.float64)
-    if out.shape != (P.shape[0],):
-        raise ValueError(f"cost_fn must return one cost per row: got shape {out.shape} for "
-                         f"{P.shape[0]} rows")
-    return out
 
 
-def _evaluate(cost_fn: CostFn, P: np.ndarray, eval_batch: int | None = None) -> np.ndarray:
-    """Costs of the rows of ``P`` (as ``cost_fn`` gives them; the generator that receives them
-    turns non-finite ones into +inf, :func:`_sent_costs`). With ``eval_batch``, ``cost_fn`` always
-    gets exactly that many rows: ``P`` is cut into chunks and the last one is padded with copies
-    of its last row, whose costs are dropped."""
-    k = P.shape[0]
-    if eval_batch is None or k == 0:
-        out = _call(cost_fn, P) if k else np.zeros(0)
-    else:
-        parts = []
-        for start in range(0, k, eval_batch):
-            chunk = P[start:start + eval_batch]
-            m = chunk.shape[0]
-            if m < eval_batch:
-                chunk = np.concatenate([chunk, np.repeat(chunk[-1:], eval_batch - m, axis=0)])
-            parts.append(_call(cost_fn, chunk)[:m])
-        out = np.concatenate(parts)
-    return out
-
-
-def _sent_costs(costs, k: int) -> np.ndarray:
-    """The costs sent into a generator, checked: one per row, non-finite -> +inf."""
-    out = np.asarray(costs, dtype=np.float64).reshape(-1)
-    if out.shape != (k,):
-        raise ValueError(f"expected {k} costs for the {k} rows yielded, got shape "
-                         f"{np.shape(costs)}")
-    return np.where(np.isfinite(out), out, np.inf)
-
-
-def run_steps(steps, evaluate: Callable[[np.ndarray], Any]) -> OptimizeResult:
-    """Drive one optimiser generator (:func:`cmaes_steps`, :func:`nelder_mead_steps`):
-    ``evaluate(P)`` returns the costs of the rows ``P`` it yields."""
-    return run_together([steps], lambda pops, ids: [evaluate(pops[0])])[0]
-
-
-def run_together(steps: Sequence, evaluate: Callable[[list], Sequence]) -> list[OptimizeResult]:
-    """Drive several optimiser generators in lock step, one evaluation per round for all.
-
-    Each round, every run still going yields its population; ``evaluate(populations, ids)``
-    gets the list of them and the indices (into ``steps``) of the runs they belong to
-    (finished runs are left out) and returns one cost array per population. Runs end independently (own
-    budgets, restarts, tests); the rest go on. Independent CMA-ES runs (several seeds or start
-    points, several outer grid points) so share one batched rollout, which a GPU needs to be
-    used well.
-
-    Returns:
-      one :class:`OptimizeResult` per generator, in the order of ``steps``.
-    """
-    steps = list(steps)
-    results: list[OptimizeResult | None] = [None] * len(steps)
-    pending: dict[int, np.ndarray] = {}
-    for i, g in enumerate(steps):
-        try:
-            pending[i] = next(g)
-        except StopIteration as done:
-            results[i] = done.value
-    while pending:
-        ids = list(pending)
-        pops = [pending[i] for i in ids]
-        out = list(evaluate(pops, ids))
-        if len(out) != len(ids):
-            raise ValueError(f"evaluate returned {len(out)} cost arrays for {len(ids)} populations")
-        for i, c in zip(ids, out):
-            try:
-                pending[i] = steps[i].send(c)
-            except StopIteration as done:
-                results[i] = done.value
-                del pending[i]
-    return results  # type: ignore[return-value]
-
-
-def minimize_many(cost_fn: CostFn, runs: Sequence[Mapping[str, Any]], *,
-                  method: str = "cmaes") -> list[OptimizeResult]:
-    """Several independent optimisations whose populations share one ``cost_fn`` call a round.
-
-    ``runs`` holds one keyword dict per optimisation: ``x0`` and ``sigma0`` (CMA-ES) or ``x0``
-    and ``step`` (Nelder-Mead), plus any option of :func:`cmaes_steps` /
-    :func:`nelder_mead_steps`; give each CMA-ES run its own ``seed``. ``cost_fn`` gets the rows
-    of every running optimisation stacked, ``(sum of k_i, n)``, and returns their costs.
-
-    Example (eight seeds of CMA-ES in one batch per generation)::
-
-        res = minimize_many(f, [dict(x0=np.ones(5), sigma0=0.5, seed=s) for s in range(8)])
-    """
-    if method not in ("cmaes", "nelder_mead", "nelder-mead"):
-        raise UserError(f"method must be 'cmaes' or 'nelder-mead', got {method!r}")
-    if not runs:
-        raise UserError("minimize_many needs at least one run")
-    steps = []
-    for kw in runs:
-        kw = dict(kw)
-        x0 = kw.pop("x0")
-        steps.append(cmaes_steps(x0, kw.pop("sigma0"), **kw) if method == "cmaes"
-                     else nelder_mead_steps(x0, kw.pop("step"), **kw))
-
-    def evaluate(pops, ids):
-        costs = _evaluate(cost_fn, np.concatenate(pops))
-        return np.split(costs, np.cumsum([len(p) for p in pops])[:-1])
-
-    return run_together(steps, evaluate)
-
-
-class _Recorder:
-    """Accumulates the archive and the history."""
-
-    def __init__(self, n: int):
-        self.n = n
-        self.a: dict[str, list] = {k: [] for k in Archive._fields}
-        self.h: dict[str, list] = {k: [] for k in History._fields}
-        self.evals = 0
-        self.best_cost = math.inf
-        self.best_x: np.ndarray | None = None
-        self.best_run = 0
-
-    def samples(self, P, costs, generation: int, restart: int, track_best: bool = True):
-        k = P.shape[0]
-        self.a["samples"].append(np.array(P, dtype=np.float64).reshape(k, self.n))
-        self.a["costs"].append(costs)
-        self.a["generation"].append(np.full(k, generation, dtype=np.int64))
-        self.a["restart"].append(np.full(k, restart, dtype=np.int64))
-        self.evals += k
-        if k and track_best:
-            i = int(np.argmin(costs))
-            if self.best_x is None or costs[i] < self.best_cost:
-                self.best_cost = min(self.best_cost, float(costs[i]))
-                self.best_x = np.array(P[i], dtype=np.float64)
-                self.best_run = restart
-
-    def row(self, restart, generation, popsize, costs, sigma, mean, condition):
-        h = self.h
-        h["restart"].append(restart)
-        h["generation"].append(generation)
-        h["evals"].append(self.evals)
-        h["popsize"].append(popsize)
-        h["best"].append(float(np.min(costs)) if len(costs) else math.inf)
-        h["median"].append(float(np.median(costs)) if len(costs) else math.inf)
-        h["best_so_far"].append(self.best_cost)
-        h["sigma"].append(float(sigma))
-        h["mean"].append(np.array(mean, dtype=np.float64))
-        h["condition"].append(float(condition))
-
-    def archive(self) -> Archive:
-        a = self.a
-        if not a["samples"]:
-            return Archive(np.zeros((0, self.n)), np.zeros(0), np.zeros(0, np.int64),
-                           np.zeros(0, np.int64))
-        return Archive(*(np.concatenate(a[k]) for k in Archive._fields))
-
-    def history(self) -> History:
-        h = self.h
-        out = {k: np.asarray(h[k]) for k in History._fields if k != "mean"}
-        out["mean"] = np.stack(h["mean"]) if h["mean"] else np.zeros((0, self.n))
-        return History(**out)
 
 
 @functools.lru_cache(maxsize=128)
@@ -413,7 +155,7 @@ def minimize(cost_fn: CostFn, x0, sigma0, *, eval_batch: int | None = None,
     if eval_batch is not None:
         eval_batch = _check_count(eval_batch, "eval_batch", 1)
     steps = cmaes_steps(x0, sigma0, **options)
-    return run_steps(steps, lambda P: _evaluate(cost_fn, P, eval_batch))
+    return run_steps(steps, lambda P: evaluate_rows(cost_fn, P, eval_batch))
 
 
 def cmaes_steps(x0, sigma0, *, bounds=None, names: Sequence[str] | None = None,
@@ -478,7 +220,7 @@ def cmaes_steps(x0, sigma0, *, bounds=None, names: Sequence[str] | None = None,
         raise UserError(f"incpopsize must be greater than 1, got {incpopsize!r}")
     term = Termination() if termination is None else termination
     base_key = jax.random.PRNGKey(int(seed))
-    rec = _Recorder(n)
+    rec = Recorder(n)
     runs: list[Run] = []
     stop: tuple[str, ...] = ()
     budget = {"small": 0, "large": 0}
@@ -527,7 +269,7 @@ def cmaes_steps(x0, sigma0, *, bounds=None, names: Sequence[str] | None = None,
                 X = ask(run_key, g, state, p)
                 Xn = np.asarray(X)
             P = _bounds.to_pheno(box, Xn)
-            costs = _sent_costs((yield P), P.shape[0])
+            costs = sent_costs((yield P), P.shape[0])
             rec.samples(P, costs, g, irun)
             with x64(use64):
                 state = tell(state, X, costs, p)
@@ -606,7 +348,7 @@ def minimize_nelder_mead(cost_fn: CostFn, x0, step, *, eval_batch: int | str | N
     elif eval_batch is not None:
         eval_batch = _check_count(eval_batch, "eval_batch", 1)
     steps = nelder_mead_steps(x0, step, **options)
-    return run_steps(steps, lambda P: _evaluate(cost_fn, P, eval_batch))
+    return run_steps(steps, lambda P: evaluate_rows(cost_fn, P, eval_batch))
 
 
 def nelder_mead_steps(x0, step, *, bounds=None, names: Sequence[str] | None = None,
@@ -655,7 +397,7 @@ def nelder_mead_steps(x0, step, *, bounds=None, names: Sequence[str] | None = No
     with x64(use64):
         p = _apply_overrides(strat.default_params(), params)
         state = strat.init(_bounds.to_geno(box, x), st, p)
-    rec = _Recorder(n)
+    rec = Recorder(n)
     key = jax.random.PRNGKey(0)
     g = 0
     reasons: tuple[str, ...] = ()
@@ -665,7 +407,7 @@ def nelder_mead_steps(x0, step, *, bounds=None, names: Sequence[str] | None = No
             m = np.asarray(mask(state))
             Xn = np.asarray(X)
         P = _bounds.to_pheno(box, Xn[m])
-        c = _sent_costs((yield P), P.shape[0])
+        c = sent_costs((yield P), P.shape[0])
         full = np.full(Xn.shape[0], np.inf)
         full[m] = c
         rec.samples(P, c, g, 0, track_best=False)  # every trial is archived
@@ -704,6 +446,37 @@ def nelder_mead_steps(x0, step, *, bounds=None, names: Sequence[str] | None = No
         x=rec.best_x if rec.best_x is not None else x, cost=rec.best_cost, x_mean=best_vertex,
         evals=rec.evals, generations=g, stop=reasons, runs=(run,), archive=rec.archive(),
         history=rec.history(), wall_time=time.monotonic() - t_start, method="nelder_mead")
+
+
+def minimize_many(cost_fn: CostFn, runs: Sequence[Mapping[str, Any]], *,
+                  method: str = "cmaes") -> list[OptimizeResult]:
+    """Several independent optimisations whose populations share one ``cost_fn`` call a round.
+
+    ``runs`` holds one keyword dict per optimisation: ``x0`` and ``sigma0`` (CMA-ES) or ``x0``
+    and ``step`` (Nelder-Mead), plus any option of :func:`cmaes_steps` /
+    :func:`nelder_mead_steps`; give each CMA-ES run its own ``seed``. ``cost_fn`` gets the rows
+    of every running optimisation stacked, ``(sum of k_i, n)``, and returns their costs.
+
+    Example (eight seeds of CMA-ES in one batch per generation)::
+
+        res = minimize_many(f, [dict(x0=np.ones(5), sigma0=0.5, seed=s) for s in range(8)])
+    """
+    if method not in ("cmaes", "nelder_mead", "nelder-mead"):
+        raise UserError(f"method must be 'cmaes' or 'nelder-mead', got {method!r}")
+    if not runs:
+        raise UserError("minimize_many needs at least one run")
+    steps = []
+    for kw in runs:
+        kw = dict(kw)
+        x0 = kw.pop("x0")
+        steps.append(cmaes_steps(x0, kw.pop("sigma0"), **kw) if method == "cmaes"
+                     else nelder_mead_steps(x0, kw.pop("step"), **kw))
+
+    def evaluate(pops, ids):
+        costs = evaluate_rows(cost_fn, np.concatenate(pops))
+        return np.split(costs, np.cumsum([len(p) for p in pops])[:-1])
+
+    return run_together(steps, evaluate)
 
 
 __all__ = ["Archive", "GenerationInfo", "History", "OptimizeResult", "Run", "cmaes_steps",

@@ -18,7 +18,7 @@ from typing import Any, Callable, Mapping, NamedTuple
 import numpy as np
 
 from gaitjax.errors import UserError
-from gaitjax.params import ModelParam, ParamSpec  # noqa: F401 (ModelParam: a robot's field overrides)
+from gaitjax.params import ModelParam  # noqa: F401 (re-exported: a robot's field overrides)
 
 #: models/ at the root of the source tree; an installed package carries a copy (see pyproject).
 _MODELS_DIRS = (Path(__file__).resolve().parents[2] / "models",
