@@ -1,4 +1,9 @@
-"""gaitjax: batched parameter sweeps and optimisation of legged-robot gaits on MuJoCo MJX."""
+"""gaitjax: batched parameter sweeps and optimisation of legged-robot gaits on MuJoCo MJX.
+
+``gaitjax.rollout(robot, gait, params, key, n_steps=..., n_settle=...)`` is one pure rollout
+(:func:`gaitjax.rollout.rollout`; the module is imported on first use, and calling it calls the
+function); ``gaitjax.get_evaluator`` the batched, jitted evaluator of a robot and gait by name.
+"""
 
 import os as _os
 import sys as _sys
@@ -30,3 +35,13 @@ def _choose_gl() -> str | None:
 _choose_gl()
 
 __version__ = "0.1.0"
+
+
+def __getattr__(name):  # PEP 562: the heavy JAX modules load on first use, not on import gaitjax
+    import importlib
+
+    if name in ("rollout", "robots", "gaits", "metrics", "registry", "viz", "optim"):
+        return importlib.import_module(f"gaitjax.{name}")
+    if name in ("get_evaluator", "Evaluator", "rollout_keys"):
+        return getattr(importlib.import_module("gaitjax.rollout"), name)
+    raise AttributeError(f"module 'gaitjax' has no attribute {name!r}")

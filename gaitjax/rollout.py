@@ -32,6 +32,8 @@ from __future__ import annotations
 
 import functools
 import math
+import sys
+import types
 from typing import Any, Mapping, NamedTuple
 
 import jax
@@ -286,3 +288,14 @@ def get_evaluator(robot: str, gait: str, duration: float, settle: float) -> Eval
 
     r = get_robot(robot)
     return Evaluator(r, get_gait(gait, r), duration, settle)
+
+
+class _RolloutModule(types.ModuleType):
+    """``gaitjax.rollout`` is this module and, called, the function :func:`rollout` itself:
+    ``gaitjax.rollout(robot, gait, params, key, n_steps=..., n_settle=...)``."""
+
+    def __call__(self, *args, **kwargs):
+        return rollout(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _RolloutModule
