@@ -208,7 +208,7 @@ def apply(h: PLH, x):
 
 
 def apply_inverse(h: PLH, y):
-    """h^-1(y), eq. (4)'s transformation of the leg angles into the clock space."""
+    """h^-1(y), RHex eq. (4)'s transformation of the leg angles into the clock space."""
     return apply(inverse(h), y)
 
 
@@ -374,7 +374,7 @@ def virtual_biped(u, g, A=(1, 1), B=(1, 1), sub: int = 5) -> PLH:
 
     Args:
       u: (N,) positions of the vertices along the model gait, in clock turns, u_0 = 0 <
-        u_1 < ... < u_{N-1} < 1; the model gait is the template cycle of eq. (2), the line
+        u_1 < ... < u_{N-1} < 1; the model gait is the template cycle of RHex eq. (2), the line
         s = u A through the origin.
       g: (N, 2) the corresponding points of the desired gait (turns, virtual leg angles /
         2 pi), lifted so that consecutive points are near; the cycle closes with g_N = g_0 + B.
@@ -401,7 +401,7 @@ def virtual_biped(u, g, A=(1, 1), B=(1, 1), sub: int = 5) -> PLH:
     t = jnp.arange(sub, dtype=u.dtype) / sub  # (sub,)
     us = (u[:, None] + t[None, :] * (u_next - u)[:, None]).reshape(-1)  # (N sub,)
     gs = (g[:, None, :] + t[None, :, None] * (g_next - g)[:, None, :]).reshape(-1, 2)
-    m = us[:, None] * jnp.asarray(A, u.dtype)[None, :]  # model gait points, eq. (2)'s template
+    m = us[:, None] * jnp.asarray(A, u.dtype)[None, :]  # model gait points, RHex eq. (2)'s template
     half = jnp.asarray([0.0, 0.5], dtype=g.dtype)
     P = jnp.concatenate([m, m + half], axis=0)
     Q = jnp.concatenate([gs, gs + half], axis=0)

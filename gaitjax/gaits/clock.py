@@ -3,13 +3,13 @@
 The gait generator's state is the clock s in C = T^k (turns); here k = 2 virtual legs (Fig. 4).
 Per control tick of length dt:
 
-    kappa(s, theta) = -sin(2 pi (s - h^-1(theta)))                                  (4)
-    s' = W + k_cd grad Psi(s) + k_ff kappa(s, theta),   W = omega A,                (2)
+    kappa(s, theta) = -sin(2 pi (s - h^-1(theta)))                       (RHex eq. (4))
+    s' = W + k_cd grad Psi(s) + k_ff kappa(s, theta),   W = omega A,     (RHex eq. (2))
          Psi(s) = sum_{i<j} cos(2 pi (A_i s_j - A_j s_i))
-    phi = h(s)                                                                      (3)
+    phi = h(s)                                                           (RHex eq. (3))
 
 integrated by explicit Euler, and each physical leg tracks its virtual leg's phi with the joint
-PD of eq. (1) (``servo.kp``, ``servo.kd``; the servo applies torques, theta'' follows through
+PD of RHex eq. (1) (``servo.kp``, ``servo.kd``; the servo applies torques, theta'' follows through
 the leg's inertia). theta is the virtual leg angle: the average of its legs' angles (footnote 5,
 :func:`gaitjax.phase.cmean`). The PD error is circular: each leg's target is the lift of phi
 nearest its own angle, so a leg that recirculates never unwinds. The target's velocity is
@@ -98,16 +98,16 @@ class ClockState(NamedTuple):
 
 
 def psi(s, A):
-    """Psi(s) = sum_{i<j} cos(2 pi (A_i s_j - A_j s_i)), eq. (2)'s coordination potential."""
+    """Psi(s) = sum_{i<j} cos(2 pi (A_i s_j - A_j s_i)), RHex eq. (2)'s coordination potential."""
     k = s.shape[-1]
     return sum(jnp.cos(TWO_PI * (A[i] * s[j] - A[j] * s[i])) for i in range(k) for j in range(i + 1, k))
 
 
 def clock_field(s, theta_c, *, A, omega, k_cd, k_ff):
-    """s' of eq. (2), with theta_c = h^-1(theta) the legs' clock-space phase, eq. (4)."""
+    """s' of RHex eq. (2), with theta_c = h^-1(theta) the legs' clock-space phase, RHex eq. (4)."""
     A_ = jnp.asarray(A, s.dtype)
-    kappa = -jnp.sin(TWO_PI * (s - theta_c))  # eq. (4)
-    return omega * A_ + k_cd * jax.grad(psi)(s, A) + k_ff * kappa  # eq. (2)
+    kappa = -jnp.sin(TWO_PI * (s - theta_c))  # RHex eq. (4)
+    return omega * A_ + k_cd * jax.grad(psi)(s, A) + k_ff * kappa  # RHex eq. (2)
 
 
 def _smoothstep(x):
@@ -140,10 +140,10 @@ def clock(robot, grouping: str = "tripod", n_vertices: int = 4, sub: int = 5) ->
     u0, a0, b0 = _traversal_defaults() if grouping == "hill-traversal" else buehler_clock()
     name = "clock"
     params = [
-        ParamSpec(f"{name}.omega", 1.5, "Hz", 0.0, 10.0, "clock speed omega: cycles per second, eq. (2)"),
+        ParamSpec(f"{name}.omega", 1.5, "Hz", 0.0, 10.0, "clock speed omega: cycles per second, RHex eq. (2)"),
         ParamSpec(f"{name}.k_cd", 2.0, "1/s", 0.0, 20.0,
-                  "centralisation gain k_cd of the coordination potential, eq. (2)"),
-        ParamSpec(f"{name}.k_ff", 0.0, "1/s", 0.0, 20.0, "leg feedback gain k_ff, eqs. (2), (4)"),
+                  "centralisation gain k_cd of the coordination potential, RHex eq. (2)"),
+        ParamSpec(f"{name}.k_ff", 0.0, "1/s", 0.0, 20.0, "leg feedback gain k_ff, RHex eqs. (2), (4)"),
         ParamSpec(f"{name}.ramp", 0.5, "s", 0.0, 10.0, "start-up blend from standing into the gait"),
         ParamSpec(f"{name}.dphase0", 0.0, "turn", -0.5, 0.5,
                   "initial offset of clock 2 from the template cycle (0: start on it)"),
@@ -175,17 +175,17 @@ def clock(robot, grouping: str = "tripod", n_vertices: int = 4, sub: int = 5) ->
     def step(p, state: ClockState, obs: Obs, dt):
         h = make_plh(p)
         theta = virtual_angles(obs.q)
-        theta_c = plh.apply_inverse(h, phase.wrap(theta))  # eq. (4)'s h^-1(theta)
+        theta_c = plh.apply_inverse(h, phase.wrap(theta))  # RHex eq. (4)'s h^-1(theta)
         sdot = clock_field(state.s, theta_c, A=A, omega=p["omega"], k_cd=p["k_cd"], k_ff=p["k_ff"])
         s = phase.wrap(state.s + dt * sdot)
-        phi, phidot = jax.jvp(lambda z: plh.apply(h, z), (s,), (sdot,))  # eq. (3), turns and turns/s
+        phi, phidot = jax.jvp(lambda z: plh.apply(h, z), (s,), (sdot,))  # RHex eq. (3), turns and turns/s
         phi_lift = phase.lift(phi, state.phi_lift + dt * phidot)
         r = jnp.maximum(p["ramp"], 1e-6)
         alpha = _smoothstep(obs.t / r)
         dalpha = jnp.where((obs.t > 0) & (obs.t < r), 6.0 * (obs.t / r) * (1 - obs.t / r) / r, 0.0)
         cmd = alpha * phi_lift  # blend from the standing angle 0 into the gait
         cmd_dot = alpha * phidot + dalpha * phi_lift
-        # eq. (1): each leg tracks its virtual leg, the error taken on the circle
+        # RHex eq. (1): each leg tracks its virtual leg, the error taken on the circle
         q_t = phase.to_turns(obs.q)
         tgt = q_t + phase.cdiff(cmd[leg_group], q_t)
         return (ClockState(s, phi_lift, state.valid),

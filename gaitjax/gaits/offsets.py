@@ -2,24 +2,24 @@
 
 The generator's state is the master clock phi and six stance phase offsets rho_i, all in turns
 on the circle [0, 1) (the seed's P = S^1). Each leg plays the same normalized leg function
-(eq. 3) at its own leg phase psi_i = phi - rho_i:
+(RiSE eq. (3)) at its own leg phase psi_i = phi - rho_i:
 
-    g_i(phi) = g_n(phi - rho_i)                                                         (3)
+    g_i(phi) = g_n(phi - rho_i)                                              (RiSE eq. (3))
 
-and a behaviour changes the gait only through the offset velocities (eq. 5):
+and a behaviour changes the gait only through the offset velocities (RiSE eq. (5)):
 
-    rho_i' = b_f,i + b_c,i                                                              (5)
+    rho_i' = b_f,i + b_c,i                                                   (RiSE eq. (5))
 
 Force balancing, section III. d(psi) is the desired force profile of Fig. 2: 0 in flight, a
 linear attachment ramp over the ``attach`` fraction of the cycle just before psi = 0, 1 in
 stance (0 <= psi < ``duty``), a linear detachment ramp over ``detach`` after it. With f_m,i the
 measured fore-aft traction of foot i:
 
-    f_i = 0 if d_i(phi) = 0 (flight), f_m,i otherwise                                  (6)
-    a = sum_i f_i / sum_i d_i(phi)                                                      (7)
-    f_d,i = d_i(phi) a                                                                  (8)
-    f~_i = f_i - f_d,i,   b_f,i = k_p f~_i                        (proportional)     (9)-(10)
-    b_f,i = r if f_i > t_upper f_d,i, -r if f_i < t_lower f_d,i, else 0   (deadband)   (11)
+    f_i = 0 if d_i(phi) = 0 (flight), f_m,i otherwise                       (RiSE eq. (6))
+    a = sum_i f_i / sum_i d_i(phi)                                           (RiSE eq. (7))
+    f_d,i = d_i(phi) a                                                       (RiSE eq. (8))
+    f~_i = f_i - f_d,i,   b_f,i = k_p f~_i                        (proportional)  (RiSE eqs. (9)-(10))
+    b_f,i = r if f_i > t_upper f_d,i, -r if f_i < t_lower f_d,i, else 0   (deadband)  (RiSE eq. (11))
 
 A positive rho_i' delays leg i (its foot slows down), so a foot that pulls more than its share
 is slowed and one that pulls less is sped up.
@@ -27,14 +27,14 @@ is slowed and one that pulls less is sped up.
 Gait regulation, section IV: a fully connected network of cosines repels every offset from
 every other, whose stable configurations are the 120 pentapedal gaits (offsets 1/6 apart):
 
-    e_ij = rho_i - rho_j (mod 1)                                                       (12)
-    c_i(j) = cos(pi e_ij) for i != j, 0 for i = j                                      (13)
-    b_c,i = k_c sum_j c_i(j)                                                           (14)
-    b_c,i = k_c (1 - d_i(phi)) sum_j c_i(j)          (gated to flight)                 (15)
+    e_ij = rho_i - rho_j (mod 1)                                            (RiSE eq. (12))
+    c_i(j) = cos(pi e_ij) for i != j, 0 for i = j                           (RiSE eq. (13))
+    b_c,i = k_c sum_j c_i(j)                                                (RiSE eq. (14))
+    b_c,i = k_c (1 - d_i(phi)) sum_j c_i(j)          (gated to flight)      (RiSE eq. (15))
 
-The seed writes (14) without a gain; k_c (1/s, ``offsets.k_c``) gives the network its time
-scale, turns per second per unit of the cosine sum. ``offsets.gate`` picks (14) ("always") or
-(15) ("flight").
+The seed writes RiSE eq. (14) without a gain; k_c (1/s, ``offsets.k_c``) gives the network its time
+scale, turns per second per unit of the cosine sum. ``offsets.gate`` picks RiSE eq. (14) ("always") or
+RiSE eq. (15) ("flight").
 
 The leg function g_n maps leg phase to the two joints of a RiSE leg: the crank (foot along the
 wall, positive = up the wall) and the wing (foot off the wall, positive = lifted). It is a
@@ -80,7 +80,7 @@ DEFAULT_SIXTHS = (2, 4, 0, 5, 1, 3)
 class OffsetState(NamedTuple):
     phi: jax.Array  #: master clock (turns, [0, 1))
     rho: jax.Array  #: (6,) stance phase offsets (turns, [0, 1))
-    rho_dot: jax.Array  #: (6,) last offset velocities, eq. (5) (turns/s), for inspection
+    rho_dot: jax.Array  #: (6,) last offset velocities, RiSE eq. (5) (turns/s), for inspection
     b_f: jax.Array  #: (6,) last force-balancing term (turns/s)
 
 
@@ -96,44 +96,44 @@ def desired_force(psi, duty, attach, detach):
 
 
 def force_in_contact(f_m, d):
-    """f_i of eq. (6): the measured force, zeroed for legs in flight (d_i = 0)."""
-    return jnp.where(d > 0.0, f_m, 0.0)  # eq. (6)
+    """f_i of RiSE eq. (6): the measured force, zeroed for legs in flight (d_i = 0)."""
+    return jnp.where(d > 0.0, f_m, 0.0)  # RiSE eq. (6)
 
 
 def average_force(f, d):
-    """a of eq. (7): total force of the feet in contact over the number of feet that should be
+    """a of RiSE eq. (7): total force of the feet in contact over the number of feet that should be
     carrying it, a foot in attachment or detachment counting as the fraction d_i."""
-    return jnp.sum(f, axis=-1) / jnp.maximum(jnp.sum(d, axis=-1), 1e-6)  # eq. (7)
+    return jnp.sum(f, axis=-1) / jnp.maximum(jnp.sum(d, axis=-1), 1e-6)  # RiSE eq. (7)
 
 
 def desired_forces(f, d):
-    """f_d,i = d_i a, eq. (8)."""
-    return d * average_force(f, d)[..., None]  # eq. (8)
+    """f_d,i = d_i a, RiSE eq. (8)."""
+    return d * average_force(f, d)[..., None]  # RiSE eq. (8)
 
 
 def balance_proportional(f, f_d, k_p):
-    """b_f,i = k_p (f_i - f_d,i), eqs. (9)-(10)."""
-    return k_p * (f - f_d)  # eqs. (9)-(10)
+    """b_f,i = k_p (f_i - f_d,i), RiSE eqs. (9)-(10)."""
+    return k_p * (f - f_d)  # RiSE eqs. (9)-(10)
 
 
 def balance_deadband(f, f_d, t_upper, t_lower, r):
-    """Eq. (11): +r (delay) above t_upper f_d, -r (speed up) below t_lower f_d, 0 between."""
-    return jnp.where(f > t_upper * f_d, r, jnp.where(f < t_lower * f_d, -r, 0.0))  # eq. (11)
+    """RiSE eq. (11): +r (delay) above t_upper f_d, -r (speed up) below t_lower f_d, 0 between."""
+    return jnp.where(f > t_upper * f_d, r, jnp.where(f < t_lower * f_d, -r, 0.0))  # RiSE eq. (11)
 
 
 # ---- section IV: gait regulation ------------------------------------------------------------
 def coordination(rho):
-    """sum_j c_i(j) of eqs. (12)-(14) for offsets ``rho`` (..., N) in turns: (..., N)."""
-    e = phase.wrap(rho[..., :, None] - rho[..., None, :])  # eq. (12), in [0, 1)
-    c = jnp.cos(0.5 * (2.0 * jnp.pi * e))  # eq. (13)
+    """sum_j c_i(j) of RiSE eqs. (12)-(14) for offsets ``rho`` (..., N) in turns: (..., N)."""
+    e = phase.wrap(rho[..., :, None] - rho[..., None, :])  # RiSE eq. (12), in [0, 1)
+    c = jnp.cos(0.5 * (2.0 * jnp.pi * e))  # RiSE eq. (13)
     n = rho.shape[-1]
     c = jnp.where(jnp.eye(n, dtype=bool), 0.0, c)  # c_i(i) = 0
-    return jnp.sum(c, axis=-1)  # eq. (14)
+    return jnp.sum(c, axis=-1)  # RiSE eq. (14)
 
 
 def regulation(rho, d, k_c, gate):
-    """b_c,i: eq. (14) when gate = 0, eq. (15) (only in flight, weight 1 - d_i) when gate = 1."""
-    return k_c * (1.0 - gate * d) * coordination(rho)  # eqs. (14), (15)
+    """b_c,i: RiSE eq. (14) when gate = 0, RiSE eq. (15) (only in flight, weight 1 - d_i) when gate = 1."""
+    return k_c * (1.0 - gate * d) * coordination(rho)  # RiSE eqs. (14), (15)
 
 
 # ---- the leg function ---------------------------------------------------------------------
@@ -153,7 +153,7 @@ def leg_keyframes(p):
 
 
 def leg_function(p, psi):
-    """g_n(psi): (crank, wing) joint angles (rad) at leg phase ``psi`` (turns), eq. (3)'s
+    """g_n(psi): (crank, wing) joint angles (rad) at leg phase ``psi`` (turns), RiSE eq. (3)'s
     normalized leg function, the same for every leg. ``psi`` (N,)."""
     xs, crank, wing = leg_keyframes(p)
     u = phase.wrap(psi)
@@ -169,18 +169,18 @@ def _smoothstep(u):
 
 
 def offsets_field(p, rho, phi, traction):
-    """rho' of eq. (5) and its force-balancing part: (rho_dot (6,), b_f (6,)).
+    """rho' of RiSE eq. (5) and its force-balancing part: (rho_dot (6,), b_f (6,)).
 
     ``traction`` (6,): measured fore-aft traction f_m,i (N, positive when the wall holds the foot
     up). Both force laws are computed and ``p["law"]`` selects one (a traced choice)."""
     d = desired_force(phi - rho, p["duty"], p["attach"], p["detach"])
-    f = force_in_contact(traction, d)  # eq. (6)
-    f_d = desired_forces(f, d)  # eqs. (7)-(8)
-    b_dead = balance_deadband(f, f_d, p["t_upper"], p["t_lower"], p["r"])  # eq. (11)
-    b_prop = balance_proportional(f, f_d, p["k_p"])  # eqs. (9)-(10)
+    f = force_in_contact(traction, d)  # RiSE eq. (6)
+    f_d = desired_forces(f, d)  # RiSE eqs. (7)-(8)
+    b_dead = balance_deadband(f, f_d, p["t_upper"], p["t_lower"], p["r"])  # RiSE eq. (11)
+    b_prop = balance_proportional(f, f_d, p["k_p"])  # RiSE eqs. (9)-(10)
     b_f = jnp.where(p["law"] > 0.5, b_prop, b_dead)
-    b_c = regulation(rho, d, p["k_c"], p["gate"])  # eq. (15) / (14)
-    return b_f + b_c, b_f  # eq. (5)
+    b_c = regulation(rho, d, p["k_c"], p["gate"])  # RiSE eq. (15) or (14), by the gate
+    return b_f + b_c, b_f  # RiSE eq. (5)
 
 
 def initial_offsets(p):
@@ -195,14 +195,14 @@ def offset_params(name: str = "offsets") -> tuple[ParamSpec, ...]:
         P(f"{name}.duty", 0.72, "1", 0.05, 0.95, "stance: fraction of the cycle at full desired load, Fig. 2"),
         P(f"{name}.attach", 0.06, "1", 0.01, 0.3, "attachment ramp before stance, Fig. 2 (cycle fraction)"),
         P(f"{name}.detach", 0.06, "1", 0.01, 0.3, "detachment ramp after stance, Fig. 2 (cycle fraction)"),
-        P(f"{name}.law", "deadband", "1", doc="force-balancing law: deadband eq. (11) or proportional eqs. (9)-(10)",
+        P(f"{name}.law", "deadband", "1", doc="force-balancing law: deadband RiSE eq. (11) or proportional RiSE eqs. (9)-(10)",
           choices=LAWS),
-        P(f"{name}.r", 0.0, "turn/s", 0.0, 5.0, "rate of the deadband law, eq. (11) (0: feedforward)"),
-        P(f"{name}.t_upper", 1.25, "1", 1.0, 10.0, "upper deadband threshold t_upper, eq. (11)"),
-        P(f"{name}.t_lower", 0.75, "1", 0.0, 1.0, "lower deadband threshold t_lower, eq. (11)"),
-        P(f"{name}.k_p", 0.0, "turn/(N s)", 0.0, 10.0, "gain of the proportional law, eq. (10)"),
-        P(f"{name}.k_c", 0.0, "turn/s", 0.0, 50.0, "gain of the cosine network, eqs. (14)-(15)"),
-        P(f"{name}.gate", "flight", "1", doc="regulate only in flight, eq. (15), or always, eq. (14)",
+        P(f"{name}.r", 0.0, "turn/s", 0.0, 5.0, "rate of the deadband law, RiSE eq. (11) (0: feedforward)"),
+        P(f"{name}.t_upper", 1.25, "1", 1.0, 10.0, "upper deadband threshold t_upper, RiSE eq. (11)"),
+        P(f"{name}.t_lower", 0.75, "1", 0.0, 1.0, "lower deadband threshold t_lower, RiSE eq. (11)"),
+        P(f"{name}.k_p", 0.0, "turn/(N s)", 0.0, 10.0, "gain of the proportional law, RiSE eq. (10)"),
+        P(f"{name}.k_c", 0.0, "turn/s", 0.0, 50.0, "gain of the cosine network, RiSE eqs. (14)-(15)"),
+        P(f"{name}.gate", "flight", "1", doc="regulate only in flight, RiSE eq. (15), or always, RiSE eq. (14)",
           choices=GATES),
         P(f"{name}.crank_amp", 0.35, "rad", 0.0, 1.2, "crank sweep half-amplitude c0 of the stance stroke"),
         P(f"{name}.pull", 0.06, "rad", 0.0, 0.5, "downward crank pull during attachment"),
@@ -247,7 +247,7 @@ def offsets(robot) -> Gait:
         traction = obs.sensors.get("traction")
         if traction is None:  # static: no force sensing, no force balancing
             traction = jnp.zeros_like(state.rho)
-        rho_dot, b_f = offsets_field(p, state.rho, state.phi, traction)  # eq. (5)
+        rho_dot, b_f = offsets_field(p, state.rho, state.phi, traction)  # RiSE eq. (5)
         rho = phase.wrap(state.rho + dt * rho_dot)
         phi = phase.wrap(state.phi + dt * p["freq"])
         psi_dot = p["freq"] - rho_dot
@@ -270,7 +270,7 @@ def simulate_regulation(rho0, *, k_c, duration, dt=0.01, gate=0.0, freq=1.0,
                         duty=0.72, attach=0.06, detach=0.06):
     """Offsets under the cosine network alone (no forces, b_f = 0) from ``rho0`` (6,), turns.
 
-    gate = 0: eq. (14), as in Fig. 5; gate = 1: eq. (15), coordinated only in flight while the
+    gate = 0: RiSE eq. (14), as in Fig. 5; gate = 1: RiSE eq. (15), coordinated only in flight while the
     master clock runs at ``freq``, as in Fig. 6. Returns the final offsets (6,). Vmap it over
     many starts. ``duration`` and ``dt`` are static.
     """
@@ -279,7 +279,7 @@ def simulate_regulation(rho0, *, k_c, duration, dt=0.01, gate=0.0, freq=1.0,
     def body(carry, _):
         phi, rho = carry
         d = desired_force(phi - rho, duty, attach, detach)
-        rho = phase.wrap(rho + dt * regulation(rho, d, k_c, gate))  # eq. (5) with b_f = 0
+        rho = phase.wrap(rho + dt * regulation(rho, d, k_c, gate))  # RiSE eq. (5) with b_f = 0
         return (phase.wrap(phi + dt * freq), rho), None
 
     rho0 = jnp.asarray(rho0)

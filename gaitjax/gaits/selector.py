@@ -14,7 +14,7 @@ momentum about the CoM (right-pointing axis, :mod:`gaitjax.robots.biped` (B7)-(B
     z outside [gamma_min, gamma_max]            -> defensive fall
     z outside [alpha_min, alpha_max]            -> static walk
     z inside, H inside [beta_min, beta_max]     -> multi-linked inverted pendulum
-    z inside, H outside                         -> multi-phase gait                  (Fig. 6, eq. (14))
+    z inside, H outside                         -> multi-phase gait                  (Fig. 6, biped eq. (14))
 
 ``sbg.mode`` chooses the selector (``selector``) or one fixed module for the whole walk (the
 single-gait rows of Tables 1 and 3), so every experiment is one compiled rollout.
@@ -22,14 +22,14 @@ single-gait rows of Tables 1 and 3), so every experiment is one compiled rollout
 A change of gait is made by the **transition module** (:mod:`gaitjax.gaits.transition`) in
 place of the new module's double support: over ``sbg.t_tr`` seconds (0.40 s, section 5.4)
 with both feet planted, the CoM moves from the old gait's state to the new module's state at
-the start of its single support, by algorithm 1 (cubic, eqs. (5)-(7)) or algorithm 2 (spline,
-eq. (13)). The walk starts from standing the same way. The defensive fall lowers the CoM over
+the start of its single support, by algorithm 1 (cubic, biped eqs. (5)-(7)) or algorithm 2 (spline,
+biped eq. (13)). The walk starts from standing the same way. The defensive fall lowers the CoM over
 the middle of the feet and stops; after ``sbg.steps`` steps the robot stops the same way at
 full height. The first step from standing is a static-walk step for every mode (a pendulum gait cannot
 start from rest in one step); ``sbg.initial`` is the module of the rest of the first cycle,
 before the first selection, and in a fixed mode the module walks every step after the first.
 
-Thresholds (metres and kg m^2/s). gamma is eq. (14)'s: +-40 mm, the sole's toe and heel. The
+Thresholds (metres and kg m^2/s). gamma is biped eq. (14)'s: +-40 mm, the sole's toe and heel. The
 seed's alpha band is 16 mm wide (20 % of the 80 mm sole) and shifted by its robot's own offset
 (Mk.3's CoG projection, +2 mm); ours keeps the width and is centred on this robot's offset, the
 averaged ZMP that all three modules show at the selection instant on even ground, -17 mm (the
@@ -116,15 +116,15 @@ def sbg_params() -> tuple[ParamSpec, ...]:
                   "soles aimed this far below the floor, so that a swing foot lands under the stance leg's sag"),
         ParamSpec(f"{P}.fall_com", 0.15, "m", 0.10, 0.21, "CoM height of the defensive fall"),
         ParamSpec(f"{P}.alpha_min", -0.025, "m", -0.1, 0.1,
-                  "ZMP band for dynamic gaits, eq. (14): 16 mm wide, centred on this robot's offset"),
+                  "ZMP band for dynamic gaits, biped eq. (14): 16 mm wide, centred on this robot's offset"),
         ParamSpec(f"{P}.alpha_max", -0.009, "m", -0.1, 0.1,
-                  "ZMP band for dynamic gaits, eq. (14): 16 mm wide, centred on this robot's offset"),
+                  "ZMP band for dynamic gaits, biped eq. (14): 16 mm wide, centred on this robot's offset"),
         ParamSpec(f"{P}.beta_min", -0.025, "kg m^2/s", -10.0, 10.0,
-                  "angular-momentum band for the pendulum gait, eq. (14) (calibrated to this model)"),
+                  "angular-momentum band for the pendulum gait, biped eq. (14) (calibrated to this model)"),
         ParamSpec(f"{P}.beta_max", -0.008, "kg m^2/s", -10.0, 10.0,
-                  "angular-momentum band for the pendulum gait, eq. (14) (calibrated to this model)"),
-        ParamSpec(f"{P}.gamma_min", -0.040, "m", -0.2, 0.2, "ZMP limit of stability (heel), eq. (14)"),
-        ParamSpec(f"{P}.gamma_max", 0.040, "m", -0.2, 0.2, "ZMP limit of stability (toe), eq. (14)"),
+                  "angular-momentum band for the pendulum gait, biped eq. (14) (calibrated to this model)"),
+        ParamSpec(f"{P}.gamma_min", -0.040, "m", -0.2, 0.2, "ZMP limit of stability (heel), biped eq. (14)"),
+        ParamSpec(f"{P}.gamma_max", 0.040, "m", -0.2, 0.2, "ZMP limit of stability (toe), biped eq. (14)"),
     )
 
 

@@ -3,19 +3,19 @@ modules when the selector changes gait.
 
 Both algorithms interpolate the centre-of-mass (waist) coordinates over the transition period
 ``T_t`` with the feet planted (the step's double support); the joint angles follow through the
-analytic leg IK (B1)-(B4), the geometric constraints that the seed's eqs. (8)-(12) express for
-its Fig. 2 robot (upper body vertical, eq. (10)'s theta_s3 = 0), so they inherit the
+analytic leg IK (B1)-(B4), the geometric constraints that biped eqs. (8)-(12) express for
+the seed's Fig. 2 robot (upper body vertical, biped eq. (10)'s theta_s3 = 0), so they inherit the
 interpolant's continuity.
 
-**Algorithm 1** (section 4.1, eqs. (5)-(7)): one cubic polynomial per coordinate,
+**Algorithm 1** (section 4.1, biped eqs. (5)-(7)): one cubic polynomial per coordinate,
 
-    x_w(t) = a_x0 + a_x1 t + a_x2 t^2 + a_x3 t^3                                           (5)-(7)
+    x_w(t) = a_x0 + a_x1 t + a_x2 t^2 + a_x3 t^3                                           (biped eqs. (5)-(7))
 
 with position and velocity matched to the old gait at t = 0 and to the new gait at t = T_t
 (the four coefficients of a cubic Hermite segment). The acceleration jumps at both ends, so
 the ZMP jumps there too; the large support polygon of double support absorbs it.
 
-**Algorithm 2** (section 4.2, step 1, eq. (13)): three cubic segments on the nodes
+**Algorithm 2** (section 4.2, step 1, biped eq. (13)): three cubic segments on the nodes
 0, h, 2h, 3h, h = T_t / 3, with positions, velocities and accelerations matched to the old gait
 at t = 0 and to the new gait at t = 3h, and velocity and acceleration continuous at h and 2h:
 nine unknown coefficients (the first segment's first three follow from t = 0) and nine linear
@@ -31,7 +31,7 @@ import numpy as np
 
 
 def cubic(c0, v0, c1, v1, t, T):
-    """Algorithm 1, eqs. (5)-(7): position at t in [0, T] of the cubic with x(0) = c0, x'(0) = v0,
+    """Algorithm 1, biped eqs. (5)-(7): position at t in [0, T] of the cubic with x(0) = c0, x'(0) = v0,
     x(T) = c1, x'(T) = v1 (arrays broadcast; t is clamped to [0, T] with exact tangents inside)."""
     t = jnp.where(t < 0, 0.0, jnp.where(t > T, T, t))
     a0, a1 = c0, v0
@@ -72,7 +72,7 @@ _K = _spline_matrix()
 
 
 def spline3(c0, v0, a0, c1, v1, a1, t, T):
-    """Algorithm 2, eq. (13): position at t in [0, T] of the three-segment C2 cubic spline with
+    """Algorithm 2, biped eq. (13): position at t in [0, T] of the three-segment C2 cubic spline with
     position, velocity and acceleration (c0, v0, a0) at 0 and (c1, v1, a1) at T. Arrays (n,)."""
     h = T / 3.0
     t = jnp.where(t < 0, 0.0, jnp.where(t > T, T, t))

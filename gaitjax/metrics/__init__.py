@@ -7,35 +7,22 @@ metrics declared in :data:`METRICS`. Everything is a pure function of arrays (vm
 Steady-state window: the metrics of motion and energy cover ``settle <= t < duration``; the
 fall and divergence flags cover the whole rollout.
 
-Cost of transport, the seed's eq. (1):
+The paper-specific formulas are small pure functions of one module per paper, which
+:func:`acc_update` and :func:`finalize` call:
 
-    CoT = E_in / (m_sys g d)                                                        (1)
+- :mod:`gaitjax.metrics.minitaur`: cost of transport, Minitaur eq. (1), ``cot`` (electrical
+  input energy) and ``cot_mech`` (positive mechanical work);
+- :mod:`gaitjax.metrics.rhex`: f_e, f_s, f_h, f_t, RHex eqs. (5)-(8), the scaling of f_h and f_t
+  to the seed's 2 m trial (R2), and :func:`metric_params` (f_h's threshold);
+- :mod:`gaitjax.metrics.rise`: RiSE force profiles by leg phase (folded by the RiSE robot);
+- :mod:`gaitjax.metrics.biped`: the biped's supplemented energy, biped eqs. (1)-(4) (folded by
+  the biped robot).
 
-with E_in the electrical input energy over the window, m_sys the total system mass, g = 9.81
-and d the distance travelled along the initial heading over the window. A rollout that fell,
-diverged, or did not move forward (d <= 0) has CoT = inf.
-
-The RHex seed's performance criteria (section IV), over the same window of length T_w:
-
-    f_e = P_av / (m g v_av)                                                          (5)
-    f_s = P_av / (m g v_av^3)                                                        (6)
-    f_h = int max{P - P_th, 0} dt                                                    (7)
-    f_t = s                                                                          (8)
-
-with P_av the average *total* power (motors' electrical input plus the robot's constant
-electronics power, footnote 6), v_av = d / T_w, m the total mass (model-field overrides such as a
-payload included). For f_h, P is each hip motor's electrical power and the excess is summed
-over motors (a motor overheats from its own power), P_th the parameter ``cost.p_threshold``
-of robots that declare it. For f_t, s is the distance the robot ends up off the
-constant-elevation path through its start: the displacement along the uphill direction of the
-floor (the in-plane direction opposite to gravity's tilt), or, on level ground, sideways to the
-initial heading.
-
-The seed's f_h and f_t trials cover a fixed distance (2 m climbs and traversals), ours a fixed
-time; both are therefore scaled to a 2 m trial at the window's average progress:
-f_h = (D / d) int_window max{P - P_th, 0} dt and f_t = (D / d) s, D = 2 m (:data:`TRIAL_DISTANCE`),
-so that standing still is not a cheap way to stay cool or on course. Every cost is inf when the
-gait failed or made no forward progress (d <= 0). Costs are minimised.
+This module holds what every robot shares: the accumulator, the motor power model (M1)-(M2)
+(lettered tags are gaitjax's own equations, not the papers'; EQUATIONS.md lists both), the
+tilt from the base quaternion, and the fall and divergence flags. Every cost is inf when the
+gait failed (fell, diverged, invalid parameters) or made no forward progress (d <= 0). Costs are
+minimised.
 """
 
 from __future__ import annotations
@@ -47,14 +34,18 @@ import jax.numpy as jnp
 
 from gaitjax.params import MetricSpec
 
+#: acceleration of gravity (m/s^2), the g of Minitaur eq. (1) and RHex eqs. (5)-(6)
 G = 9.81
-#: the seed's trial distance for f_h and f_t (m): 2 m climbs and traversals
-TRIAL_DISTANCE = 2.0
 #: a joint speed above this (rad/s), or any non-finite state, counts as divergence
 DIVERGENCE_SPEED = 1e3
 
+# the paper modules import G from here, so they come after it
+from gaitjax.metrics import minitaur as _minitaur  # noqa: E402
+from gaitjax.metrics import rhex as _rhex  # noqa: E402
+from gaitjax.metrics.rhex import TRIAL_DISTANCE, metric_params  # noqa: E402,F401  (re-exported)
+
 METRICS: tuple[MetricSpec, ...] = (
-    MetricSpec("cot", "1", "cost of transport, eq. (1), electrical input energy; inf if failed or no forward progress", cost=True),
+    MetricSpec("cot", "1", "cost of transport, Minitaur eq. (1), electrical input energy; inf if failed or no forward progress", cost=True),
     MetricSpec("cot_mech", "1", "cost of transport from positive mechanical work; inf if failed or no forward progress", cost=True),
     MetricSpec("distance", "m", "distance along the initial heading over the window", lower_is_better=False),
     MetricSpec("speed", "m/s", "average speed along the initial heading over the window", lower_is_better=False),
@@ -65,10 +56,10 @@ METRICS: tuple[MetricSpec, ...] = (
     MetricSpec("height", "m", "mean base height over the window", lower_is_better=False),
     MetricSpec("tilt_max", "rad", "largest tilt of the base from upright over the whole rollout"),
     MetricSpec("time_upright", "s", "time until the first fall, or the duration", lower_is_better=False),
-    MetricSpec("f_e", "1", "specific resistance, eq. (5), total power; inf if failed or no forward progress", cost=True),
-    MetricSpec("f_s", "s^2/m^2", "speed criterion P_av / (m g v^3), eq. (6); inf if failed or no forward progress", cost=True),
-    MetricSpec("f_h", "J", "motor power above the threshold, integrated, eq. (7), per 2 m trial; inf if failed or no progress", cost=True),
-    MetricSpec("f_t", "m", "deviation from the constant-elevation path, eq. (8), per 2 m trial; inf if failed or no progress", cost=True),
+    MetricSpec("f_e", "1", "specific resistance, RHex eq. (5), total power; inf if failed or no forward progress", cost=True),
+    MetricSpec("f_s", "s^2/m^2", "speed criterion P_av / (m g v^3), RHex eq. (6); inf if failed or no forward progress", cost=True),
+    MetricSpec("f_h", "J", "motor power above the threshold, integrated, RHex eq. (7), per 2 m trial; inf if failed or no progress", cost=True),
+    MetricSpec("f_t", "m", "deviation from the constant-elevation path, RHex eq. (8), per 2 m trial; inf if failed or no progress", cost=True),
     MetricSpec("energy_total", "J", "total electrical energy over the window: motors plus electronics"),
     MetricSpec("fell", "1", "the base fell below the height or beyond the tilt threshold", kind="flag"),
     MetricSpec("diverged", "1", "the state became non-finite or a joint speed exploded", kind="flag"),
@@ -89,22 +80,12 @@ class Acc(NamedTuple):
     fell: jax.Array  # bool
     diverged: jax.Array  # bool
     t_fall: jax.Array
-    e_over: jax.Array = None  # f_h's integral, eq. (7)
+    e_over: jax.Array = None  # f_h's integral (J), RHex eq. (7)
 
 
 def acc_init(pos0, dtype=jnp.float32) -> Acc:
     z = jnp.zeros((), dtype)
     return Acc(z, z, pos0, pos0, z, z, jnp.array(False), jnp.array(False), jnp.array(jnp.inf, dtype), z)
-
-
-def metric_params(robot) -> tuple:
-    """Parameters of the costs a robot's rollouts take: f_h's threshold, for robots that set one."""
-    from gaitjax.params import ParamSpec
-
-    if robot.p_threshold is None:
-        return ()
-    return (ParamSpec("cost.p_threshold", float(robot.p_threshold), "W", 0.0, 1e4,
-                      "per-motor electrical power above which f_h, eq. (7), accumulates"),)
 
 
 def motor_power_each(torque, qd, motor):
@@ -143,7 +124,7 @@ def acc_update(acc: Acc, *, t, in_window, before_window, qpos, qvel, torque, qd,
     t_fall = jnp.where(fell_now & ~acc.fell, t, acc.t_fall)
     p_elec, p_mech = motor_power(torque, qd, motor)
     w = (in_window & ok).astype(acc.e_elec.dtype)
-    over = jnp.sum(jnp.maximum(motor_power_each(torque, qd, motor) - p_threshold, 0.0))  # eq. (7)
+    over = _rhex.power_over_threshold(motor_power_each(torque, qd, motor), p_threshold)  # RHex eq. (7)
     tilt = jnp.arccos(jnp.clip(uz, -1.0, 1.0))
     return Acc(
         e_elec=acc.e_elec + w * jnp.where(ok, p_elec, 0.0) * dt,
@@ -173,17 +154,15 @@ def finalize(acc: Acc, *, heading, window_time, n_window, duration, mass, p_elec
     invalid = jnp.asarray(invalid)
     failed = acc.fell | acc.diverged | invalid
     moving = (distance > 0.0) & ~failed
-    denom = mass * G * jnp.where(moving, distance, 1.0)
-    cot = jnp.where(moving, acc.e_elec / denom, jnp.inf)
-    cot_mech = jnp.where(moving, acc.e_mech / denom, jnp.inf)
-    e_total = acc.e_elec + p_electronics * window_time
-    f_e = jnp.where(moving, e_total / denom, jnp.inf)  # eq. (5): (E/T) / (m g d/T)
-    v = jnp.where(moving, distance, 1.0) / window_time
-    f_s = jnp.where(moving, (e_total / window_time) / (mass * G * v**3), jnp.inf)  # eq. (6)
-    trial = TRIAL_DISTANCE / jnp.where(moving, distance, 1.0)  # our window scaled to a 2 m trial
-    f_h = jnp.where(moving, acc.e_over * trial, jnp.inf)  # eq. (7)
-    dev = lateral if uphill is None else jnp.abs(disp[0] * uphill[0] + disp[1] * uphill[1])
-    f_t = jnp.where(moving, dev * trial, jnp.inf)  # eq. (8)
+    cot = _minitaur.cost_of_transport(acc.e_elec, mass, distance, moving)  # Minitaur eq. (1)
+    cot_mech = _minitaur.cost_of_transport(acc.e_mech, mass, distance, moving)  # Minitaur eq. (1)'s form, mechanical work
+    e_total = acc.e_elec + p_electronics * window_time  # motors plus electronics (J), RHex footnote 6
+    f_e = _rhex.specific_resistance(e_total, mass, distance, moving)  # RHex eq. (5)
+    f_s = _rhex.speed_criterion(e_total, window_time, mass, distance, moving)  # RHex eq. (6)
+    trial = _rhex.trial_scale(distance, moving)  # (R2): our window scaled to a 2 m trial
+    f_h = _rhex.hill_climb_cost(acc.e_over, trial, moving)  # RHex eq. (7)
+    dev = _rhex.path_deviation(disp, lateral, uphill)
+    f_t = _rhex.traversal_cost(dev, trial, moving)  # RHex eq. (8)
     return {
         "cot": cot,
         "cot_mech": cot_mech,

@@ -11,7 +11,7 @@ with the links' CoM velocities and angular velocities from MuJoCo's cvel, accele
 differences between ticks, I about the world axes (the diagonal of the world inertia). The
 seed's sagittal and lateral figures (Table 1) come from its 2-D models: here the sagittal power
 keeps the x and z translations and the rotation about Y, the lateral one the y and z
-translations and the rotation about X, both with the potential power (1). E is integrated from
+translations and the rotation about X, both with the potential power, biped eq. (1). E is integrated from
 the start of the walk until the commanded steps are done (or a fall); ``e_step`` is E per step
 walked. The biped robot (:class:`gaitjax.robots.biped.Biped`) accumulates them in the rollout.
 """
@@ -29,7 +29,7 @@ WALK_METRICS = (
     MetricSpec("walk_time", "s", "time to walk the commanded steps (inf if not done)"),
     MetricSpec("walk_distance", "m", "torso progress along the walk until done or fallen", lower_is_better=False),
     MetricSpec("walk_speed", "m/s", "walk distance / walk time", lower_is_better=False),
-    MetricSpec("e_sup", "N m", "supplemented energy over the walk, eqs. (1)-(4)"),
+    MetricSpec("e_sup", "N m", "supplemented energy over the walk, biped eqs. (1)-(4)"),
     MetricSpec("e_sup_sag", "N m", "supplemented energy of the sagittal 2-D model"),
     MetricSpec("e_sup_lat", "N m", "supplemented energy of the lateral 2-D model"),
     MetricSpec("e_step", "N m/step", "supplemented energy per step walked"),

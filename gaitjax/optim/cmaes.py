@@ -1,29 +1,30 @@
 r"""CMA-ES, the (mu/mu_w, lambda) Covariance Matrix Adaptation Evolution Strategy, as pure functions.
 
-Reference [H16]: N. Hansen, *The CMA Evolution Strategy: A Tutorial*, arXiv:1604.00772. Every
-``Eq. (k)`` below is an equation of [H16]; the algorithm is its Appendix A (the Minitaur seed's
-Algorithm 1 is the same loop: sample, sort, recombine the mean, update p_sigma, p_c, C, sigma).
+Reference [H16]: N. Hansen, *The CMA Evolution Strategy: A Tutorial*, arXiv:1604.00772 (2016).
+``Hansen (2016) eq. (k)`` below is equation (k) of [H16]; the algorithm is its Appendix A (the
+Minitaur seed's Algorithm 1 is the same loop: sample, sort, recombine the mean, update p_sigma,
+p_c, C, sigma).
 Costs are **minimised**. One generation, with ``y_{i:lambda}`` the i-th best step:
 
 .. math::
 
    z_k &\sim N(0, I),\quad y_k = B D z_k \sim N(0, C),\quad x_k = m + \sigma y_k
-        && \text{Eqs. (38)-(40)} \\
+        && \text{Hansen (2016) eqs. (38)-(40)} \\
    \langle y\rangle_w &= \textstyle\sum_{i=1}^{\mu} w_i\, y_{i:\lambda},\quad
-        m \leftarrow m + c_m \sigma \langle y\rangle_w && \text{Eqs. (41), (42)} \\
+        m \leftarrow m + c_m \sigma \langle y\rangle_w && \text{Hansen (2016) eqs. (41), (42)} \\
    p_\sigma &\leftarrow (1-c_\sigma) p_\sigma + \sqrt{c_\sigma(2-c_\sigma)\mu_{eff}}\;
-        C^{-1/2}\langle y\rangle_w && \text{Eq. (43)} \\
+        C^{-1/2}\langle y\rangle_w && \text{Hansen (2016) eq. (43)} \\
    \sigma &\leftarrow \sigma \exp\!\Big(\tfrac{c_\sigma}{d_\sigma}
-        \Big(\tfrac{\|p_\sigma\|}{E\|N(0,I)\|} - 1\Big)\Big) && \text{Eq. (44)} \\
+        \Big(\tfrac{\|p_\sigma\|}{E\|N(0,I)\|} - 1\Big)\Big) && \text{Hansen (2016) eq. (44)} \\
    p_c &\leftarrow (1-c_c) p_c + h_\sigma \sqrt{c_c(2-c_c)\mu_{eff}}\;\langle y\rangle_w
-        && \text{Eq. (45)} \\
+        && \text{Hansen (2016) eq. (45)} \\
    w_i^\circ &= w_i \cdot \big(1 \text{ if } w_i \ge 0 \text{ else }
-        n / \|C^{-1/2} y_{i:\lambda}\|^2\big) && \text{Eq. (46)} \\
+        n / \|C^{-1/2} y_{i:\lambda}\|^2\big) && \text{Hansen (2016) eq. (46)} \\
    C &\leftarrow \big(1 + c_1\delta(h_\sigma) - c_1 - c_\mu \textstyle\sum_j w_j\big) C
         + c_1 p_c p_c^T + c_\mu \textstyle\sum_{i=1}^{\lambda} w_i^\circ y_{i:\lambda}
-        y_{i:\lambda}^T && \text{Eq. (47)}
+        y_{i:\lambda}^T && \text{Hansen (2016) eq. (47)}
 
-with the default strategy parameters of [H16] Table 1, Eqs. (48)-(58), set in
+with the default strategy parameters of [H16]'s Table 1, Hansen (2016) eqs. (48)-(58), set in
 :func:`default_params` (each formula and its rationale is written where it is set). The negative
 weights (``active=True``, the default of [H16] and of pycma) use the worst half of the
 population to shrink the variance in bad directions.
@@ -44,8 +45,8 @@ sigma is additionally multiplied by ``exp(0.2 + c_sigma / d_sigma)``, the escape
 reference implementation in [H16] Appendix C.
 
 Differences from pycma 4.6 (its defaults were read, not copied): the weights, mu_eff, c_c, c_1 and
-c_mu are equal (tested); c_sigma and d_sigma follow [H16] Eq. (55) where pycma uses its own CSA
-constants; pycma decomposes C lazily, mirrors samples when lambda < 6, and treats bounds and
+c_mu are equal (tested); c_sigma and d_sigma follow Hansen (2016) eq. (55) where pycma uses its
+own CSA constants; pycma decomposes C lazily, mirrors samples when lambda < 6, and treats bounds and
 ``conditioncov_alleviate`` its own way. Evaluations to reach 1e-8 agree within about 1.2x
 (``benchmarks/bench_optim.py``).
 
@@ -81,15 +82,16 @@ class Params(NamedTuple):
 
     Attributes:
       weights: (lambda,) recombination weights w_i, sorted best first: positive and summing to 1
-        for i <= mu, negative (active CMA) or zero after, Eq. (53).
-      mu_eff: variance-effective selection mass of the positive weights, Eq. (8).
-      c_m: learning rate of the mean, Eq. (54).
-      c_sigma, d_sigma: cumulation constant and damping of the step-size path, Eq. (55).
-      c_c: cumulation constant of the rank-one path, Eq. (56).
-      c_1, c_mu: learning rates of the rank-one and rank-mu updates, Eqs. (57), (58).
+        for i <= mu, negative (active CMA) or zero after, Hansen (2016) eq. (53).
+      mu_eff: variance-effective selection mass of the positive weights, Hansen (2016) eq. (8).
+      c_m: learning rate of the mean, Hansen (2016) eq. (54).
+      c_sigma, d_sigma: cumulation constant and damping of the step-size path,
+        Hansen (2016) eq. (55).
+      c_c: cumulation constant of the rank-one path, Hansen (2016) eq. (56).
+      c_1, c_mu: learning rates of the rank-one and rank-mu updates, Hansen (2016) eqs. (57), (58).
       chi_n: E||N(0, I)|| for this n (page 28 of [H16]).
       h_sigma_coef: ``1.4 + 2 / (n + 1)``, the h_sigma stall threshold factor (page 28).
-      max_log_sigma_step: upper cap on the exponent of Eq. (44) per generation.
+      max_log_sigma_step: upper cap on the exponent of Hansen (2016) eq. (44) per generation.
       flat_log_sigma_step: extra ``log(sigma)`` increase on a flat fitness (plus c_sigma/d_sigma).
 
     To change a value without recompiling, keep the leaf's dtype:
@@ -139,64 +141,66 @@ class State(NamedTuple):
 
 
 def default_popsize(n: int) -> int:
-    """lambda = 4 + floor(3 ln n), Eq. (48): grows slowly with n; a larger lambda makes the search
-    more global (IPOP doubles it) at the price of more evaluations per generation."""
+    """lambda = 4 + floor(3 ln n), Hansen (2016) eq. (48): grows slowly with n; a larger lambda
+    makes the search more global (IPOP doubles it) at the price of more evaluations per generation."""
     return 4 + int(math.floor(3.0 * math.log(n)))
 
 
 def default_params(n: int, popsize: int | None = None, mu: int | None = None,
                    active: bool = True, dtype=None) -> Params:
-    """The default strategy parameters of [H16] Table 1 for dimension ``n``.
+    """The default strategy parameters of [H16]'s Table 1, Hansen (2016) eqs. (48)-(58), for
+    dimension ``n``.
 
     Args:
       n: dimension (>= 1).
-      popsize: lambda (>= 2); default ``4 + floor(3 ln n)``, Eq. (48).
-      mu: number of parents with positive weight; default ``floor(lambda / 2)``, Eq. (48).
+      popsize: lambda (>= 2); default ``4 + floor(3 ln n)``, Hansen (2016) eq. (48).
+      mu: number of parents with positive weight; default ``floor(lambda / 2)``,
+        Hansen (2016) eq. (48).
       active: use negative weights for the worst ``lambda - mu`` samples (active CMA, default).
       dtype: float dtype of the leaves; default JAX's default float (float64 under :func:`x64`).
     """
     lam = default_popsize(n) if popsize is None else int(popsize)
-    mu = lam // 2 if mu is None else int(mu)  # Eq. (48)
+    mu = lam // 2 if mu is None else int(mu)  # Hansen (2016) eq. (48)
     _check_sizes(n, lam, mu)
     i = np.arange(1, lam + 1, dtype=np.float64)
-    # Eq. (49): w'_i = ln((lambda + 1)/2) - ln i, log-decreasing: the best get most weight, and
-    # the weights are positive exactly for the better half (for the default mu). A user-set mu
+    # Hansen (2016) eq. (49): w'_i = ln((lambda + 1)/2) - ln i, log-decreasing: the best get most
+    # weight, and the weights are positive exactly for the better half (for the default mu). A user-set mu
     # keeps the log shape over its own parents: ln(mu + 1/2) - ln i.
     w_prime = np.log((lam + 1) / 2.0) - np.log(i)
     pos = np.where(i <= mu, np.log(mu + 0.5) - np.log(i), 0.0)
     neg = np.where(i > mu, np.minimum(w_prime, 0.0), 0.0)
-    mu_eff = pos.sum() ** 2 / (pos**2).sum()  # Eq. (8), in [1, mu]
+    mu_eff = pos.sum() ** 2 / (pos**2).sum()  # Hansen (2016) eq. (8), in [1, mu]
     mu_eff_neg = neg.sum() ** 2 / (neg**2).sum() if np.any(neg < 0) else 0.0
-    # Eq. (57): c_1 = alpha_cov / ((n + 1.3)^2 + mu_eff), alpha_cov = 2: the rank-one update
-    # learns O(n) degrees of freedom per ~n^2 generations (c_1 ~ 2/n^2).
+    # Hansen (2016) eq. (57): c_1 = alpha_cov / ((n + 1.3)^2 + mu_eff), alpha_cov = 2: the rank-one
+    # update learns O(n) degrees of freedom per ~n^2 generations (c_1 ~ 2/n^2).
     alpha_cov = 2.0
     c_1 = alpha_cov / ((n + 1.3) ** 2 + mu_eff)
-    # Eq. (58): c_mu = min(1 - c_1, alpha_cov (1/4 + mu_eff + 1/mu_eff - 2) /
+    # Hansen (2016) eq. (58): c_mu = min(1 - c_1, alpha_cov (1/4 + mu_eff + 1/mu_eff - 2) /
     # ((n + 2)^2 + alpha_cov mu_eff / 2)): the rank-mu update uses mu_eff samples per generation,
     # so its rate grows ~ mu_eff / n^2, capped so that c_1 + c_mu <= 1.
     c_mu = min(1.0 - c_1, alpha_cov * (0.25 + mu_eff + 1.0 / mu_eff - 2.0)
                / ((n + 2) ** 2 + alpha_cov * mu_eff / 2.0))
-    # Eq. (53): positive weights sum to one; negative ones sum to -min(alpha_mu^-, alpha_mueff^-,
-    # alpha_posdef^-), the three limits of Eqs. (50)-(52): (50) 1 + c_1/c_mu makes the decay of
-    # C in Eq. (47) vanish (sum_j w_j c_mu = -c_1), (51) 1 + 2 mu_eff^-/(mu_eff + 2) balances the
-    # selection masses, (52) (1 - c_1 - c_mu)/(n c_mu) keeps C positive definite since
-    # Eq. (46) bounds each negative term by n.
+    # Hansen (2016) eq. (53): positive weights sum to one; negative ones sum to -min(alpha_mu^-,
+    # alpha_mueff^-, alpha_posdef^-), the three limits of Hansen (2016) eqs. (50)-(52): (50)
+    # 1 + c_1/c_mu makes the decay of C in Hansen (2016) eq. (47) vanish (sum_j w_j c_mu = -c_1),
+    # (51) 1 + 2 mu_eff^-/(mu_eff + 2) balances the selection masses, (52) (1 - c_1 - c_mu)/(n c_mu)
+    # keeps C positive definite since Hansen (2016) eq. (46) bounds each negative term by n.
     w = pos / pos.sum()
     if active and mu_eff_neg > 0 and c_mu > 0:
-        alpha_mu = 1.0 + c_1 / c_mu  # Eq. (50)
-        alpha_mueff = 1.0 + 2.0 * mu_eff_neg / (mu_eff + 2.0)  # Eq. (51)
-        alpha_posdef = (1.0 - c_1 - c_mu) / (n * c_mu)  # Eq. (52)
+        alpha_mu = 1.0 + c_1 / c_mu  # Hansen (2016) eq. (50)
+        alpha_mueff = 1.0 + 2.0 * mu_eff_neg / (mu_eff + 2.0)  # Hansen (2016) eq. (51)
+        alpha_posdef = (1.0 - c_1 - c_mu) / (n * c_mu)  # Hansen (2016) eq. (52)
         alpha = min(alpha_mu, alpha_mueff, alpha_posdef)
-        w = w + alpha * neg / np.abs(neg).sum()  # Eq. (53)
-    c_m = 1.0  # Eq. (54): the mean moves to the weighted recombination of the best mu
-    # Eq. (55): c_sigma = (mu_eff + 2)/(n + mu_eff + 5): p_sigma averages the steps of the last
-    # ~1/c_sigma generations (~ n / mu_eff for large n, the time the mean needs to travel its own
+        w = w + alpha * neg / np.abs(neg).sum()  # Hansen (2016) eq. (53)
+    c_m = 1.0  # Hansen (2016) eq. (54): the mean moves to the weighted recombination of the best mu
+    # Hansen (2016) eq. (55): c_sigma = (mu_eff + 2)/(n + mu_eff + 5): p_sigma averages the steps of
+    # the last ~1/c_sigma generations (~ n / mu_eff for large n, the time the mean needs to travel its own
     # width); d_sigma = 1 + 2 max(0, sqrt((mu_eff - 1)/(n + 1)) - 1) + c_sigma ~ 1 damps the
     # step-size change, more strongly for large mu_eff (large populations).
     c_sigma = (mu_eff + 2.0) / (n + mu_eff + 5.0)
     d_sigma = 1.0 + 2.0 * max(0.0, math.sqrt((mu_eff - 1.0) / (n + 1.0)) - 1.0) + c_sigma
-    # Eq. (56): c_c = (4 + mu_eff/n)/(n + 4 + 2 mu_eff/n): the rank-one path p_c remembers ~n/4
-    # generations, enough to detect correlated consecutive steps.
+    # Hansen (2016) eq. (56): c_c = (4 + mu_eff/n)/(n + 4 + 2 mu_eff/n): the rank-one path p_c
+    # remembers ~n/4 generations, enough to detect correlated consecutive steps.
     c_c = (4.0 + mu_eff / n) / (n + 4.0 + 2.0 * mu_eff / n)
     # E||N(0, I)|| = sqrt(2) Gamma((n+1)/2)/Gamma(n/2) ~ sqrt(n)(1 - 1/(4n) + 1/(21 n^2)), p. 28
     chi_n = math.sqrt(n) * (1.0 - 1.0 / (4.0 * n) + 1.0 / (21.0 * n * n))
@@ -283,9 +287,9 @@ def cmaes(n: int, popsize: int | None = None, mu: int | None = None,
 
     def ask(key, state: State, params: Params) -> jax.Array:
         dtype = state.mean.dtype
-        z = jax.random.normal(key, (lam, n), dtype=dtype)  # Eq. (38)
-        y = (z * state.D) @ state.B.T  # Eq. (39): y_k = B D z_k ~ N(0, C)
-        return state.mean + state.sigma * y  # Eq. (40)
+        z = jax.random.normal(key, (lam, n), dtype=dtype)  # Hansen (2016) eq. (38)
+        y = (z * state.D) @ state.B.T  # Hansen (2016) eq. (39): y_k = B D z_k ~ N(0, C)
+        return state.mean + state.sigma * y  # Hansen (2016) eq. (40)
 
     def tell(state: State, X, costs, params: Params) -> State:
         dtype = state.mean.dtype
@@ -296,28 +300,29 @@ def cmaes(n: int, popsize: int | None = None, mu: int | None = None,
         y = (X[order] - state.mean) / state.sigma  # y_{i:lambda}
         w = params.weights
         w_pos = jnp.maximum(w, 0.0)
-        y_w = w_pos @ y  # Eq. (41)
-        mean = state.mean + params.c_m * state.sigma * y_w  # Eq. (42)
+        y_w = w_pos @ y  # Hansen (2016) eq. (41)
+        mean = state.mean + params.c_m * state.sigma * y_w  # Hansen (2016) eq. (42)
 
         def c_inv_sqrt(v):  # C^{-1/2} v = B D^{-1} B^T v, row-wise
             return ((v @ state.B) / state.D) @ state.B.T
 
         cs, ds = params.c_sigma, params.d_sigma
         p_sigma = ((1.0 - cs) * state.p_sigma
-                   + jnp.sqrt(cs * (2.0 - cs) * params.mu_eff) * c_inv_sqrt(y_w))  # Eq. (43)
+                   + jnp.sqrt(cs * (2.0 - cs) * params.mu_eff) * c_inv_sqrt(y_w))  # Hansen (2016) eq. (43)
         norm_ps = jnp.linalg.norm(p_sigma)
         log_step = (cs / ds) * (norm_ps / params.chi_n - 1.0)
-        sigma = state.sigma * jnp.exp(jnp.minimum(log_step, params.max_log_sigma_step))  # (44)
+        # Hansen (2016) eq. (44), its exponent capped at max_log_sigma_step
+        sigma = state.sigma * jnp.exp(jnp.minimum(log_step, params.max_log_sigma_step))
 
         g1 = (state.generation + 1).astype(dtype)  # g + 1 with g = generations before this one
         h_sigma = (norm_ps / jnp.sqrt(1.0 - (1.0 - cs) ** (2.0 * g1))
                    < params.h_sigma_coef * params.chi_n).astype(dtype)  # page 28
         cc = params.c_c
         p_c = ((1.0 - cc) * state.p_c
-               + h_sigma * jnp.sqrt(cc * (2.0 - cc) * params.mu_eff) * y_w)  # Eq. (45)
+               + h_sigma * jnp.sqrt(cc * (2.0 - cc) * params.mu_eff) * y_w)  # Hansen (2016) eq. (45)
 
-        # Eq. (46): a negative weight is rescaled by n / ||C^{-1/2} y||^2, so that a long (unlikely)
-        # bad step cannot remove more variance than a typical one
+        # Hansen (2016) eq. (46): a negative weight is rescaled by n / ||C^{-1/2} y||^2, so that a long
+        # (unlikely) bad step cannot remove more variance than a typical one
         z2 = jnp.sum(((y @ state.B) / state.D) ** 2, axis=1)
         tiny = jnp.finfo(dtype).tiny
         w_o = jnp.where(w >= 0, w, w * n / jnp.maximum(z2, tiny))
@@ -325,7 +330,7 @@ def cmaes(n: int, popsize: int | None = None, mu: int | None = None,
         c1, cmu = params.c_1, params.c_mu
         C = ((1.0 + c1 * delta_h - c1 - cmu * jnp.sum(w)) * state.C
              + c1 * jnp.outer(p_c, p_c)
-             + cmu * (y.T * w_o) @ y)  # Eq. (47)
+             + cmu * (y.T * w_o) @ y)  # Hansen (2016) eq. (47)
         C = 0.5 * (C + C.T)
         eig, B = jnp.linalg.eigh(C)
         eps = jnp.finfo(dtype).eps

@@ -207,7 +207,8 @@ class Robot:
 
     @functools.cached_property
     def total_mass(self) -> float:
-        """Total system mass m_sys of the paper's eq. (1) (kg)."""
+        """Total mass (kg) of the unmodified model, m_sys of Minitaur eq. (1) (the rollouts sum the
+        masses of the model they run, overrides included)."""
         return float(np.sum(self.mj_model.body_mass))
 
     @functools.cached_property

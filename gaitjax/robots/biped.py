@@ -27,7 +27,7 @@ simulated sensors inside the scanned rollout step:
   the force the foot exerts on the sole (the sole's 50 g below the sensor are neglected, as
   a real sensor does). The selector uses the ZMP's offset along the walking direction from
   the force-weighted centre of the loaded soles (B7): in single support, from the stance sole's
-  centre, so that +-40 mm are the sole's toe and heel (eq. (14)'s gamma band);
+  centre, so that +-40 mm are the sole's toe and heel (biped eq. (14)'s gamma band);
 - the angular momentum of the whole robot about its centre of mass (MuJoCo's subtreeangmom of
   the torso), its component about the robot's right-pointing lateral axis (B8), so that a
   forward (pitching-down) rotation is negative, the sign of the seed's beta band.
@@ -79,7 +79,7 @@ class WalkAcc(NamedTuple):
 
 def leg_ik(r):
     """Joint angles (6,) of one leg, joint order of :data:`JOINTS`, from the hip-to-ankle vector
-    ``r`` (3,) in the torso frame, torso upright and sole flat, eqs. (B1)-(B4). Always finite:
+    ``r`` (3,) in the torso frame, torso upright and sole flat, (B1)-(B4). Always finite:
     a target beyond reach is pulled onto the reachable sphere."""
     dx, dy, dz = r[0], r[1], r[2]
     phi = jnp.arctan2(dy, -dz)  # (B1)
@@ -273,7 +273,7 @@ class Biped(Robot):
 
 
 def sole_zmp(sensordata, site_xpos, site_xmat, ft_adr):
-    """Per-sole ZMP (2, 3) in the world and normal force (2,), from the sensors, eq. (B5).
+    """Per-sole ZMP (2, 3) in the world and normal force (2,), from the sensors, (B5).
 
     ``site_xpos`` (2, 3) and ``site_xmat`` (2, 3, 3) of the sensor sites. The sensors read the
     foot's wrench on the sole; the ground's is its negative."""

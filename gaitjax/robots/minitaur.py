@@ -40,7 +40,7 @@ FOOT_RADIUS = 0.02
 
 
 def foot_fk(theta1, theta2):
-    """Foot position (x, z) from the two motor angles, eqs. (K1)-(K2). Shapes broadcast."""
+    """Foot position (x, z) from the two motor angles, (K1)-(K2). Shapes broadcast."""
     phi = 0.5 * (theta1 + theta2)
     psi = 0.5 * (theta1 - theta2)
     s = jnp.sin(psi)
@@ -49,7 +49,7 @@ def foot_fk(theta1, theta2):
 
 
 def leg_ik(x, z):
-    """Motor angles (theta1, theta2) that put the foot at (x, z), eq. (K3).
+    """Motor angles (theta1, theta2) that put the foot at (x, z), (K3).
 
     Points outside the reachable annulus [R_MIN, R_MAX] are pulled radially onto it (with
     REACH_MARGIN), so the result is always finite. Shapes broadcast.

@@ -61,7 +61,7 @@ class Hexapod(Robot):
     """A :class:`Robot` with what RHex adds: f_h's threshold and a bumpy ground.
 
     Attributes:
-      p_threshold: default per-motor power threshold of f_h, eq. (7) (W).
+      p_threshold: default per-motor power threshold of f_h, RHex eq. (7) (W).
       foot_geoms: the foot sphere geoms, leg order.
       foot_pairs: the foot-floor contact pairs, leg order.
 
@@ -122,7 +122,7 @@ def _make(name: str, payload: float, description: str) -> Hexapod:
         # fall; upside down or sunk through the floor is
         fall_height=0.04,
         fall_tilt=math.radians(70.0),
-        # eq. (1)'s PD gains: critically damped hips (reflected inertia ~2.3e-3 kg m^2)
+        # RHex eq. (1)'s PD gains: critically damped hips (reflected inertia ~2.3e-3 kg m^2)
         servo_defaults={"kp": 15.0, "kd": 0.35, "ki": 0.0, "tau": 0.0},
         p_electronics=15.0,
         p_threshold=10.0,
