@@ -197,7 +197,8 @@ def _apply_point(h: PLH, x):
 
 
 def apply(h: PLH, x):
-    """h(x) in [0, 1)^k for points x (..., k) (turns; any lift). Pure and jittable."""
+    """h(x) in [0, 1)^k for points x (..., k) (turns; any lift), the h of RHex eq. (3),
+    phi = h(s). Pure and jittable."""
     import jax
 
     x = jnp.asarray(x)

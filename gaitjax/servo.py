@@ -8,6 +8,11 @@ Per actuated joint, with error ``e = q* - q``:
 and the applied torque saturates at the motor's torque limit. (S2) is the "time constant delay
 in torque acquisition" of the seed's motor model, integrated exactly over one control tick
 (tau_m = 0 applies the command at once). Soft gains emulate elasticity in the leg actuation.
+
+RHex's leg tracking, RHex eq. (1), theta'' = -k_p (theta - phi) - k_d (theta' - phi'), is (S1)
+with ki = 0 (and tau_m = 0): the servo commands a torque rather than an acceleration, and the
+leg's inertia turns one into the other (:mod:`gaitjax.gaits.clock` supplies phi and phi').
+Lettered tags such as (S1) are gaitjax's own equations, not the papers' (EQUATIONS.md).
 """
 
 from __future__ import annotations
@@ -44,10 +49,13 @@ def servo_init(nu: int, dtype=jnp.float32) -> ServoState:
 
 
 def servo_step(p, state: ServoState, q_des, qd_des, q, qd, dt, torque_limit):
-    """One control tick of (S1)-(S2): returns (new state, applied torque (nu,))."""
+    """One control tick of (S1)-(S2): returns (new state, applied torque (nu,) N m).
+
+    ``q_des``, ``qd_des``, ``q``, ``qd``: (nu,) target and measured joint angles (rad) and speeds
+    (rad/s); ``dt`` the tick (s); ``torque_limit`` (N m), scalar or (nu,)."""
     e = q_des - q
     integral = jnp.clip(state.integral + e * dt, -p["i_limit"], p["i_limit"])
-    cmd = p["kp"] * e + p["kd"] * (qd_des - qd) + p["ki"] * integral
-    alpha = 1.0 - jnp.exp(-dt / jnp.maximum(p["tau"], 1e-9))
-    torque = jnp.clip(state.torque + alpha * (cmd - state.torque), -torque_limit, torque_limit)
+    cmd = p["kp"] * e + p["kd"] * (qd_des - qd) + p["ki"] * integral  # (S1); RHex eq. (1) when ki = 0
+    alpha = 1.0 - jnp.exp(-dt / jnp.maximum(p["tau"], 1e-9))  # (S2) integrated exactly over dt
+    torque = jnp.clip(state.torque + alpha * (cmd - state.torque), -torque_limit, torque_limit)  # (S2)
     return ServoState(integral, torque), torque

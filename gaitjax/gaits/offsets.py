@@ -251,6 +251,7 @@ def offsets(robot) -> Gait:
         rho = phase.wrap(state.rho + dt * rho_dot)
         phi = phase.wrap(state.phi + dt * p["freq"])
         psi_dot = p["freq"] - rho_dot
+        # RiSE eq. (3): g_i(phi) = g_n(phi - rho_i), and its velocity by forward mode
         (crank, wing), (dcrank, dwing) = jax.jvp(lambda s: leg_function(p, s), (phi - rho,), (psi_dot,))
         r = jnp.maximum(p["ramp"], 1e-6)
         alpha = jnp.where(p["ramp"] > 0, _smoothstep(obs.t / r), 1.0)  # ramp 0: in the gait at once

@@ -65,7 +65,9 @@ TRANSITIONS = {"alg1": 1.0, "alg2": 2.0}
 
 
 def select(z, H, p):
-    """The gait selector of Fig. 6 on averaged sensor values; returns the module index (int32)."""
+    """The gait selector of Fig. 6 with the thresholds of biped eq. (14) (``p``: alpha, beta,
+    gamma bands) on averaged sensor values: ZMP offset ``z`` (m) and angular momentum ``H``
+    (kg m^2/s), scalars; returns the module index (int32)."""
     z, H = jnp.asarray(z), jnp.asarray(H)  # arrays: `~` of a Python bool is bitwise (~True == -2)
     in_gamma = (z >= p["gamma_min"]) & (z <= p["gamma_max"])
     in_alpha = (z >= p["alpha_min"]) & (z <= p["alpha_max"])

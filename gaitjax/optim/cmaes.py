@@ -1,9 +1,9 @@
 r"""CMA-ES, the (mu/mu_w, lambda) Covariance Matrix Adaptation Evolution Strategy, as pure functions.
 
 Reference [H16]: N. Hansen, *The CMA Evolution Strategy: A Tutorial*, arXiv:1604.00772 (2016).
-``Hansen (2016) eq. (k)`` below is equation (k) of [H16]; the algorithm is its Appendix A (the
-Minitaur seed's Algorithm 1 is the same loop: sample, sort, recombine the mean, update p_sigma,
-p_c, C, sigma).
+A tag such as ``Hansen (2016) eq. (44)`` below names that equation of [H16]; the algorithm is
+its Appendix A (the Minitaur seed's Algorithm 1 is the same loop: sample, sort, recombine the
+mean, update p_sigma, p_c, C, sigma).
 Costs are **minimised**. One generation, with ``y_{i:lambda}`` the i-th best step:
 
 .. math::

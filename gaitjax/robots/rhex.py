@@ -47,6 +47,7 @@ class DCMotor(MotorModel):
     voltage: float = 24.0
 
     def torque_bounds(self, omega):
+        """(lo, hi) torque bounds (N m) at joint speeds ``omega`` (rad/s, any shape), (R1)."""
         hi = self.k_t * (self.voltage - self.k_t * omega) / self.resistance
         lo = self.k_t * (-self.voltage - self.k_t * omega) / self.resistance
         return lo, hi
