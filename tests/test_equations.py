@@ -153,7 +153,7 @@ def test_the_table_has_one_section_per_paper_and_ours():
     assert len(ROWS) > 40
 
 
-@pytest.mark.parametrize("row", ROWS, ids=lambda r: f"{_unquote(r['equation'])[:40]}:{_unquote(r['function'])}")
+@pytest.mark.parametrize("row", ROWS, ids=lambda r: _unquote(r["function"]))
 def test_row_names_a_real_file_function_test_and_tag(row):
     path, func = _unquote(row["file"]), _unquote(row["function"])
     src = _source(path)
