@@ -6,7 +6,7 @@ Every terrain is a handful of numbers that one compiled rollout takes as traced 
 - contact softness, the pairs' ``solref`` (time constant, damping ratio): a soft ground lets
   the feet sink and rebound;
 - bumps: the floor under each foot is raised by a smooth random height field
-  ``z(x, y) = r sqrt(2/N) sum_n sin(k_n . (x, y) + p_n)`` (N = 6 waves, wavelengths 0.15 to
+  ``z(x, y) = r sqrt(2/N) sum_n sin(k_n . (x, y) + p_n)``, (G1) (N = 6 waves, wavelengths 0.15 to
   0.6 m, random directions and phases drawn from ``terrain.patch``, RMS height r), applied every
   control tick as the foot pairs' contact margin (MuJoCo's contact activates at distance
   < margin and its reference position is distance - margin, so a margin is a raised floor);
@@ -138,7 +138,8 @@ class Ground:
 
     @staticmethod
     def height(waves, xy, roughness):
-        """Bump height (m) at points xy (..., 2) for RMS height ``roughness``."""
+        """Bump height (m) at points xy (..., 2) (m) for RMS height ``roughness`` (m), (G1):
+        z = r sqrt(2/N) sum_n sin(k_n . xy + p_n), each sine of mean square 1/2."""
         kvec, phase = waves
         s = jnp.sin(xy @ kvec.T + phase)
         return roughness * math.sqrt(2.0 / N_WAVES) * jnp.sum(s, axis=-1)

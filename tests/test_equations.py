@@ -294,6 +294,19 @@ def test_swing_foot_L1():
     np.testing.assert_allclose(v1, 0.0, atol=1e-6)
 
 
+def test_bumps_have_the_rms_height_G1():
+    """(G1): the sum of N sines of amplitude r sqrt(2/N) has RMS height r over a wide patch."""
+    from gaitjax.terrain import Ground
+
+    g = Ground([], [])
+    waves = g.init(3)
+    x = jnp.linspace(-20.0, 20.0, 801)
+    xy = jnp.stack(jnp.meshgrid(x, x), -1).reshape(-1, 2)
+    z = np.asarray(g.height(waves, xy, 0.012))
+    assert float(np.sqrt(np.mean(z**2))) == pytest.approx(0.012, rel=0.05)
+    assert abs(float(np.mean(z))) < 0.1 * 0.012
+
+
 def test_mean_learning_rate_is_one_hansen_eq_54():
     """Hansen (2016) eq. (54): c_m = 1, the mean moves to the weighted recombination."""
     from gaitjax.optim.cmaes import default_params

@@ -3,17 +3,19 @@
 The optimisers search an unbounded *genotype* ``x`` in R^n; the cost function only ever sees the
 *phenotype* ``y = to_pheno(x)``, which always lies in the box ``lo <= y <= hi``. This is the
 approach of pycma's ``BoundTransform`` (sample freely, evaluate a transformed point, tell the
-untransformed one); the transformation below is gaitjax's own.
+untransformed one); the transformation below is gaitjax's own, (F1)-(F2) (lettered tags are
+gaitjax's equations, not a paper's).
 
 Per coordinate with both bounds finite, range ``r = hi - lo`` and margin ``a = margin * r``
 (``margin = 0.05``):
 
 1. fold: the genotype axis is reflected back and forth onto the extended interval
-   ``[lo - a, hi + a]`` of length ``L = r + 2a`` (a triangle wave of period 2L), giving ``u``;
+   ``[lo - a, hi + a]`` of length ``L = r + 2a`` (a triangle wave of period 2L), giving ``u``
+   (F1);
 2. squash: ``y = u`` in the interior ``[lo + a, hi - a]``, and in the two margin zones
 
    ``y = lo + (u - (lo - a))^2 / (4a)``   for ``u < lo + a``,
-   ``y = hi - (u - (hi + a))^2 / (4a)``   for ``u > hi - a``.
+   ``y = hi - (u - (hi + a))^2 / (4a)``   for ``u > hi - a``                            (F2).
 
 ``y`` is then continuous with a continuous first derivative (the quadratic meets the identity
 with slope 1 at ``lo + a`` and has slope 0 at ``lo - a``, where the fold mirrors it), it is the
@@ -123,7 +125,8 @@ def check_inside(box: Box | None, x, names: Sequence[str] | None = None, what: s
 
 
 def to_pheno(box: Box | None, x, xp=np):
-    """Genotype ``x`` (..., n) -> phenotype in the box (..., n). Identity for ``box=None``."""
+    """Genotype ``x`` (..., n) -> phenotype in the box (..., n), the fold (F1) then the squash
+    (F2). Identity for ``box=None``."""
     if box is None:
         return x
     lo, hi = xp.asarray(box.lo), xp.asarray(box.hi)
@@ -131,14 +134,14 @@ def to_pheno(box: Box | None, x, xp=np):
     has_lo, has_hi = xp.isfinite(lo), xp.isfinite(hi)
     lo0, hi0 = xp.where(has_lo, lo, 0.0), xp.where(has_hi, hi, 0.0)  # finite stand-ins
     e_lo, e_hi = lo0 - a_lo, hi0 + a_hi  # ends of the extended interval
-    # 1. fold onto [e_lo, e_hi] (both finite), or mirror once at the finite end
+    # 1. (F1): fold onto [e_lo, e_hi] (both finite), or mirror once at the finite end
     length = xp.where(has_lo & has_hi, e_hi - e_lo, 1.0)
     t = xp.mod(x - e_lo, 2.0 * length)
     u_both = e_lo + xp.where(t > length, 2.0 * length - t, t)
     u_lo = xp.where(x < e_lo, 2.0 * e_lo - x, x)
     u_hi = xp.where(x > e_hi, 2.0 * e_hi - x, x)
     u = xp.where(has_lo & has_hi, u_both, xp.where(has_lo, u_lo, xp.where(has_hi, u_hi, x)))
-    # 2. squash the margin zones quadratically (C^1 at both ends of each zone)
+    # 2. (F2): squash the margin zones quadratically (C^1 at both ends of each zone)
     y = u
     y = xp.where(has_lo & (u < lo0 + a_lo), lo0 + (u - e_lo) ** 2 / (4.0 * a_lo), y)
     y = xp.where(has_hi & (u > hi0 - a_hi), hi0 - (u - e_hi) ** 2 / (4.0 * a_hi), y)
@@ -147,7 +150,8 @@ def to_pheno(box: Box | None, x, xp=np):
 
 
 def to_geno(box: Box | None, y, xp=np):
-    """Phenotype ``y`` in the box -> the genotype in ``[lo - a, hi + a]`` that maps to it."""
+    """Phenotype ``y`` in the box -> the genotype in ``[lo - a, hi + a]`` that maps to it: (F2)
+    inverted, (F1) the identity there."""
     if box is None:
         return y
     lo, hi = xp.asarray(box.lo), xp.asarray(box.hi)
