@@ -69,21 +69,22 @@ METRICS: tuple[MetricSpec, ...] = (
 
 
 class Acc(NamedTuple):
-    """Running state of the metrics of one rollout."""
+    """Running state of the metrics of one rollout (scalars unless noted)."""
 
-    e_elec: jax.Array
-    e_mech: jax.Array
-    pos_start: jax.Array  # (3,) base position at the start of the window
-    pos_last: jax.Array  # (3,) last finite base position
-    height_sum: jax.Array
-    tilt_max: jax.Array
+    e_elec: jax.Array  # electrical input energy over the window (J), (M1)
+    e_mech: jax.Array  # positive mechanical work over the window (J), (M2)
+    pos_start: jax.Array  # (3,) base position at the start of the window (m)
+    pos_last: jax.Array  # (3,) last finite base position (m)
+    height_sum: jax.Array  # sum of the base height over the window's ticks (m)
+    tilt_max: jax.Array  # largest tilt from upright so far (rad)
     fell: jax.Array  # bool
     diverged: jax.Array  # bool
-    t_fall: jax.Array
+    t_fall: jax.Array  # time of the first fall (s), inf if none
     e_over: jax.Array = None  # f_h's integral (J), RHex eq. (7)
 
 
 def acc_init(pos0, dtype=jnp.float32) -> Acc:
+    """An empty accumulator for a rollout whose base starts at ``pos0`` (3,) (m)."""
     z = jnp.zeros((), dtype)
     return Acc(z, z, pos0, pos0, z, z, jnp.array(False), jnp.array(False), jnp.array(jnp.inf, dtype), z)
 
@@ -144,8 +145,17 @@ def finalize(acc: Acc, *, heading, window_time, n_window, duration, mass, p_elec
              uphill=None, invalid=False) -> dict:
     """Per-rollout metrics from the accumulator; every value finite except the costs, inf on failure.
 
-    ``uphill``: unit (2,) in-plane uphill direction for f_t, or None (level: sideways).
-    ``invalid``: the gait's parameters were outside their valid set (a failure like a fall).
+    Args:
+      acc: the accumulator after the rollout's last tick.
+      heading: unit (2,) initial heading in the floor plane; ``distance`` (m) is measured along it.
+      window_time: T_w, the length of the steady-state window (s); ``n_window`` its ticks.
+      duration: the rollout's length (s).
+      mass: total mass m (kg) of the model the rollout ran (overrides included).
+      p_electronics: the robot's constant electronics power (W), RHex footnote 6.
+      uphill: unit (2,) in-plane uphill direction for f_t, or None (level: sideways).
+      invalid: the gait's parameters were outside their valid set (a failure like a fall).
+
+    Returns {name: scalar array} for every metric of :data:`METRICS`, in its units.
     """
     disp = acc.pos_last - acc.pos_start
     hx, hy = heading[0], heading[1]
@@ -155,7 +165,7 @@ def finalize(acc: Acc, *, heading, window_time, n_window, duration, mass, p_elec
     failed = acc.fell | acc.diverged | invalid
     moving = (distance > 0.0) & ~failed
     cot = _minitaur.cost_of_transport(acc.e_elec, mass, distance, moving)  # Minitaur eq. (1)
-    cot_mech = _minitaur.cost_of_transport(acc.e_mech, mass, distance, moving)  # Minitaur eq. (1)'s form, mechanical work
+    cot_mech = _minitaur.cost_of_transport(acc.e_mech, mass, distance, moving)  # the same, mechanical work
     e_total = acc.e_elec + p_electronics * window_time  # motors plus electronics (J), RHex footnote 6
     f_e = _rhex.specific_resistance(e_total, mass, distance, moving)  # RHex eq. (5)
     f_s = _rhex.speed_criterion(e_total, window_time, mass, distance, moving)  # RHex eq. (6)
