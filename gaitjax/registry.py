@@ -4,14 +4,16 @@ from __future__ import annotations
 
 from gaitjax.gaits import GAITS, get_gait
 from gaitjax.params import ParamSet
-from gaitjax.robots import ROBOTS, get_robot
+from gaitjax.robots import get_robot, robot_names
 
 
 class Registry:
     """The registry the spec parser validates against (robots, gaits, their parameters)."""
 
     def robots(self) -> list[str]:
-        return sorted(ROBOTS)
+        """Registered robot names (shipped, then entry points); a spec may also name a
+        robot description file (``*.toml``) instead."""
+        return robot_names()
 
     def gaits(self) -> list[str]:
         return sorted(GAITS)

@@ -4,8 +4,8 @@ Example::
 
     name = "minitaur-refined"        # optional; default: the file stem
     description = "Refined study"    # optional
-    robot = "minitaur"
-    gait = "ellipse"
+    robot = "minitaur"               # or a robot description, "../models/examples/quad3.toml"
+    gait = "ellipse"                 # (a path ending in .toml, relative to the spec's folder)
     duration = 5.0     # s, simulated time per rollout (> 0); default 5.0
     settle = 1.0       # s, metrics window starts here (0 <= settle < duration); default 1.0
     seed = 0           # int, 0 <= seed < 2**32; default 0
@@ -443,7 +443,7 @@ def parse_spec(text: str, registry: Registry, path: str | None = None) -> Spec:
     if not isinstance(description, str):
         fail(f"'description' must be a string, got {description!r}")
 
-    robot = _choose(doc, "robot", registry.robots(), fail)
+    robot = _robot(doc, registry.robots(), path, fail)
     gait = _choose(doc, "gait", registry.gaits(), fail)
     try:
         params = registry.param_set(robot, gait)
@@ -598,6 +598,18 @@ def _parse_optimize(table, params: ParamSet, fail) -> Optimize:
                     timeout=number("timeout", 0.0, strict=False),
                     generations=number("generations", 0, integer=True, strict=False),
                     restart_from=v["restart_from"], instances=instances)
+
+
+def _robot(doc: dict, valid: list[str], path: str | None, fail) -> str:
+    """A registry name, or a robot description file (``*.toml``): resolved against the spec's
+    folder (the working directory for text without a file) and returned as an absolute path."""
+    v = doc.get("robot")
+    if isinstance(v, str) and v.endswith(".toml"):
+        p = ((Path(path).parent if path is not None else Path.cwd()) / v).resolve()
+        if not p.is_file():
+            fail(f"robot description {v!r} not found ({p} is not a file)")
+        return str(p)
+    return _choose(doc, "robot", valid, fail)
 
 
 def _choose(doc: dict, key: str, valid: list[str], fail) -> str:
