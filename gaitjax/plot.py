@@ -327,7 +327,10 @@ def _title(d: _Data, title: str | None) -> str:
         return title
     a = d.attrs
     name = a.get("name", os.path.basename(d.path))
-    t = f"{name}: {d.metric} ({a.get('robot')}, {a.get('gait')})"
+    robot = str(a.get("robot"))
+    if robot.endswith(".toml"):  # a robot description file: its name, not the whole path
+        robot = os.path.basename(robot)
+    t = f"{name}: {d.metric} ({robot}, {a.get('gait')})"
     n_done, size = int(d.category.size - (d.category == _CAT_PENDING).sum()), d.category.size
     if n_done < size:
         t += f" \u2014 partial: {n_done}/{size} rollouts done"

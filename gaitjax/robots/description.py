@@ -201,8 +201,7 @@ def _parse_legs(table, m, base_id: int, where: str, fail) -> list[dict]:
                 fail(f"{ctx}: joint {j!r} is already in leg {owner[j]}")
             owner[j] = key
         foot = _string(_need(leg, "foot", fail, ctx), f"{ctx}: foot", fail)
-        sid = _lookup(m, mujoco.mjtObj.mjOBJ_SITE, foot, f"{ctx}: foot site", where, fail)
-        _check_chain(m, joints, foot, int(m.site_bodyid[sid]), base_id, ctx, fail)
+        _lookup(m, mujoco.mjtObj.mjOBJ_SITE, foot, f"{ctx}: foot site", where, fail)
         role = leg.get("role", key)
         if "role" in leg and role not in ROLES:
             fail(f"{ctx}: role {role!r} is not one of {', '.join(ROLES)}")
@@ -211,6 +210,9 @@ def _parse_legs(table, m, base_id: int, where: str, fail) -> list[dict]:
     if len(set(dofs.values())) > 1:
         fail("legs of unequal DOF (" + ", ".join(f"{k} {n}" for k, n in dofs.items())
              + " joints): the leg IK needs the same number of joints in every leg")
+    for leg in legs:
+        _check_chain(m, leg["joints"], leg["foot"], int(m.site_bodyid[m.site(leg["foot"]).id]),
+                     base_id, f"leg {leg['key']}", fail)
     seen = {}
     for leg in legs:
         if leg["name"] in seen:
