@@ -141,8 +141,10 @@ def test_leg_ik_of_a_planar_two_link_leg_matches_the_law_of_cosines(tmp_path):
     assert r.stand_qpos()[2] == pytest.approx(0.2 + 0.015 + 0.002)  # height from the feet
     ik = jax.jit(r.leg_ik)
     rng = np.random.default_rng(1)
-    for _ in range(5):  # feet within 7 cm of the standing foot, every leg its own target
-        feet = np.stack([rng.uniform(-0.07, 0.07, 4), -0.2 + rng.uniform(-0.05, 0.05, 4)], -1)
+    for _ in range(5):  # feet within 6 cm of the standing foot, every leg its own target,
+        # inside 90 % of the full reach (at full reach the leg is singular)
+        feet = np.stack([rng.uniform(-0.06, 0.06, 4), -0.19 + rng.uniform(-0.04, 0.04, 4)], -1)
+        assert np.hypot(feet[:, 0], feet[:, 1]).max() < 0.9 * (L1 + L2)
         q = np.asarray(ik(feet.astype(np.float32))).reshape(4, 2)  # actuator order: hip, knee
         hip, knee = two_link_ik(feet[:, 0], feet[:, 1])
         np.testing.assert_allclose(q[:, 0], hip, atol=2e-4)
@@ -166,6 +168,20 @@ def test_leg_ik_round_trip_of_quad3_feet_over_reachable_targets(quad3):
     np.testing.assert_allclose(targets, q.reshape(-1), atol=1e-7)  # quad3: actuators leg by leg
     feet = np.asarray(jax.jit(ik.fk)(q))
     np.testing.assert_allclose(feet[:, 1] - ik.origins[:, 1], ik.y_stand, atol=1e-4)
+
+
+def test_leg_ik_derivative_is_that_of_the_solution(quad3):
+    """The foot-path gait's target velocities: the jvp (L4) against central differences."""
+    import jax
+
+    ik = jax.jit(quad3.leg_ik)
+    feet = np.array([[0.03, -0.19], [-0.04, -0.22], [0.0, -0.17], [0.06, -0.2]], np.float32)
+    dfeet = np.array([[1.0, 0.5], [-0.3, 1.0], [0.8, -0.6], [0.2, 0.2]], np.float32)
+    _, tangent = jax.jit(lambda f, df: jax.jvp(quad3.leg_ik, (f,), (df,)))(feet, dfeet)
+    h = 1e-3
+    fd = (np.asarray(ik(feet + h * dfeet), np.float64) - np.asarray(ik(feet - h * dfeet))) / (2 * h)
+    assert np.abs(fd).max() > 1.0  # the joints do move
+    np.testing.assert_allclose(np.asarray(tangent), fd, atol=0.02 * np.abs(fd).max())
 
 
 def test_leg_ik_out_of_reach_stays_finite_and_inside_the_joint_ranges(quad3):

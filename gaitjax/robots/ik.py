@@ -23,8 +23,9 @@ Each iteration takes the damped least-squares (Levenberg-Marquardt) step with er
     dq = (J^T J + lambda^2 I)^(-1) J^T e,    q <- clip(q + dq, q_lo, q_hi).             (L3)
 
 A fixed number of iterations (``lax.fori_loop``) starts from the standing joints every call, so
-the solver is pure, jittable, vmappable and differentiable (the gait takes target velocities as
-its forward-mode derivative). All legs are solved together (one kinematics pass serves every
+the solver is pure, jittable and vmappable. Its derivative (the gait takes target velocities as
+its forward-mode derivative) is that of the converged solution, (L4) below, not a tangent
+carried through every iteration. All legs are solved together (one kinematics pass serves every
 leg: a foot moves only with its own leg's joints), which needs the same number of joints in
 every leg. A target out of reach ends at the nearest reachable point the iterations find (the
 least-squares solution), never at NaN.
@@ -40,8 +41,9 @@ import numpy as np
 
 #: damped least-squares iterations per call. From the standing pose, quad3 feet anywhere within
 #: +-8 cm forward and +-7 cm vertically converge to 4 mm after 2, 0.1 mm after 3, 5e-6 m after 4
-#: (Newton's quadratic rate, float32); 5 leaves a margin for larger legs and paths.
-ITERATIONS = 5
+#: (Newton's quadratic rate, float32); a planar 0.12 + 0.14 m leg, feet within 6 cm of standing
+#: and 90 % of full reach, to 6e-4 rad after 3 and 2e-5 rad after 4.
+ITERATIONS = 4
 #: damping lambda of (L3) (m): well below a leg's Jacobian singular values (~0.1 m/rad), so it
 #: slows the step only near a stretched (singular) leg, where it keeps the step bounded.
 DAMPING = 0.01
@@ -151,23 +153,54 @@ class LegIK:
         """Feet (n_legs, 3) in the base frame for leg joints q (n_legs, dof)."""
         return self.fk_jac(q)[0]
 
-    def solve(self, feet):
-        """Leg joints (n_legs, dof) that put the feet at ``feet`` (n_legs, 2), (L1)-(L3)."""
+    def iterate(self, feet):
+        """(L1)-(L3) from the standing joints: the last iterate q (n_legs, dof) and the
+        Jacobian (n_legs, 3, dof) of the iterate before it (that of the last step)."""
         _, d0 = self._mjx
         dtype = d0.qpos.dtype
         target = self.targets(jnp.asarray(feet, dtype))
         lo, hi = jnp.asarray(self.q_lo, dtype), jnp.asarray(self.q_hi, dtype)
 
-        def body(_, q):
+        def body(_, carry):
+            q, _ = carry
             p, J = self.fk_jac(q)
             dq = jax.vmap(dls_step, in_axes=(0, 0, None))(J, target - p, self.damping)
-            return jnp.clip(q + dq, lo, hi)  # (L3)
+            return jnp.clip(q + dq, lo, hi), J  # (L3)
 
-        return jax.lax.fori_loop(0, self.iterations, body, jnp.asarray(self.q_stand, dtype))
+        q0 = jnp.asarray(self.q_stand, dtype)
+        J0 = jnp.zeros(q0.shape[:1] + (3,) + q0.shape[1:], dtype)
+        return jax.lax.fori_loop(0, self.iterations, body, (q0, J0))
+
+    def solve(self, feet):
+        """Leg joints (n_legs, dof) that put the feet at ``feet`` (n_legs, 2), (L1)-(L3);
+        differentiable as the converged solution, (L4)."""
+        return _solve(self, jnp.asarray(feet))
 
     def __call__(self, feet):
         """Joint targets (nu,) in actuator order for leg-plane feet (n_legs, 2)."""
         return self.solve(feet).reshape(-1)[self.act_index].astype(jnp.asarray(feet).dtype)
+
+
+@functools.partial(jax.custom_jvp, nondiff_argnums=(0,))
+def _solve(ik: LegIK, feet):
+    return ik.iterate(feet)[0]
+
+
+@_solve.defjvp
+def _solve_jvp(ik: LegIK, primals, tangents):
+    """Tangent of the converged IK (implicit function theorem), not of the iterations:
+
+        dq = (J^T J + lambda^2 I)^(-1) J^T dp*,   dp* = (dx, 0, dz),                       (L4)
+
+    with the Jacobian of the last step, and zero for a joint held at a range limit. It costs
+    one small solve per leg instead of a tangent through every kinematics pass."""
+    (feet,), (dfeet,) = primals, tangents
+    q, J = ik.iterate(feet)
+    dfeet = dfeet.astype(J.dtype)
+    dp = jnp.stack([dfeet[:, 0], jnp.zeros_like(dfeet[:, 0]), dfeet[:, 1]], axis=-1)
+    dq = jax.vmap(dls_step, in_axes=(0, 0, None))(J, dp, ik.damping)
+    free = (q > jnp.asarray(ik.q_lo, q.dtype)) & (q < jnp.asarray(ik.q_hi, q.dtype))
+    return q, jnp.where(free, dq, 0.0)
 
 
 def _depth(m, body: int) -> int:
