@@ -27,8 +27,8 @@ the solver is pure, jittable and vmappable. Its derivative (the gait takes targe
 its forward-mode derivative) is that of the converged solution, (L4) below, not a tangent
 carried through every iteration. All legs are solved together (one kinematics pass serves every
 leg: a foot moves only with its own leg's joints), which needs the same number of joints in
-every leg. A target out of reach ends at the nearest reachable point the iterations find (the
-least-squares solution), never at NaN.
+every leg. A target out of reach ends where the iterations leave it, heading for the nearest
+reachable point (the least-squares solution): a finite pose inside the joint ranges, never NaN.
 """
 
 from __future__ import annotations
