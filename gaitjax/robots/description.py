@@ -92,7 +92,8 @@ def load_description(path) -> Robot:
     except FileNotFoundError:
         raise UserError(f"{p}: robot description not found") from None
     except (OSError, UnicodeDecodeError) as e:
-        raise UserError(f"{p}: cannot read robot description ({getattr(e, 'strerror', None) or e})") from None
+        why = getattr(e, "strerror", None) or e
+        raise UserError(f"{p}: cannot read robot description ({why})") from None
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
@@ -194,7 +195,7 @@ def _parse_legs(table, m, base_id: int, where: str, fail) -> list[dict]:
             fail(f"{ctx}: 'joints' must be a non-empty list of joint names")
         for j in joints:
             jid = _lookup(m, mujoco.mjtObj.mjOBJ_JOINT, j, f"{ctx}: joint", where, fail)
-            if int(m.jnt_type[jid]) not in (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)):
+            if int(m.jnt_type[jid]) not in _LEG_JOINT_TYPES:
                 fail(f"{ctx}: joint {j!r} is a {_JOINT_TYPES[int(m.jnt_type[jid])]} joint; an "
                      "actuated leg joint must be a hinge or a slide")
             if j in owner:
@@ -230,7 +231,8 @@ def _check_chain(m, joints, foot: str, body: int, base_id: int, ctx: str, fail):
     while b != base_id:
         if b == 0:
             fail(f"{ctx}: foot site {foot!r} is not on a body below the base body")
-        chain += [m.joint(int(j)).name for j in range(m.body_jntadr[b], m.body_jntadr[b] + m.body_jntnum[b])]
+        first = int(m.body_jntadr[b])
+        chain += [m.joint(j).name for j in range(first, first + int(m.body_jntnum[b]))]
         b = int(m.body_parentid[b])
     for j in joints:
         if j not in chain:
@@ -363,7 +365,8 @@ def _model_params(m) -> tuple[ModelParam, ...]:
 # ----------------------------------------------------------------------------------------------
 # Small checks, each failing with one line
 
-_JOINT_TYPES = {0: "free", 1: "ball", 2: "slide", 3: "hinge"}
+_JOINT_TYPES = {0: "free", 1: "ball", 2: "slide", 3: "hinge"}  # mjtJoint
+_LEG_JOINT_TYPES = (2, 3)  # slide, hinge
 
 
 def _failer(p: Path):
@@ -378,8 +381,10 @@ def _lookup(m, obj, name: str, what: str, where: str, fail) -> int:
 
     i = mujoco.mj_name2id(m, obj, name)
     if i < 0:
-        kind = {mujoco.mjtObj.mjOBJ_BODY: ("nbody", "body"), mujoco.mjtObj.mjOBJ_JOINT: ("njnt", "joint"),
-                mujoco.mjtObj.mjOBJ_SITE: ("nsite", "site"), mujoco.mjtObj.mjOBJ_KEY: ("nkey", "key")}[obj]
+        kind = {mujoco.mjtObj.mjOBJ_BODY: ("nbody", "body"),
+                mujoco.mjtObj.mjOBJ_JOINT: ("njnt", "joint"),
+                mujoco.mjtObj.mjOBJ_SITE: ("nsite", "site"),
+                mujoco.mjtObj.mjOBJ_KEY: ("nkey", "key")}[obj]
         valid = [mujoco.mj_id2name(m, obj, k) for k in range(getattr(m, kind[0]))]
         valid = [v for v in valid if v]
         shown = ", ".join(valid[:12]) + (", ..." if len(valid) > 12 else "")
