@@ -170,6 +170,31 @@ def test_leg_ik_round_trip_of_quad3_feet_over_reachable_targets(quad3):
     np.testing.assert_allclose(feet[:, 1] - ik.origins[:, 1], ik.y_stand, atol=1e-4)
 
 
+def test_leg_ik_maps_its_solution_onto_the_mjcf_actuator_order(tmp_path, quad3):
+    """Actuators listed knees first, in reverse leg order: targets follow the MJCF's order."""
+    import jax
+
+    from gaitjax.robots.description import load_description
+
+    xml = QUAD3.with_suffix(".xml").read_text()
+    head, rest = xml.split("<actuator>")
+    body, tail = rest.split("</actuator>")
+    lines = [ln for ln in body.splitlines() if ln.strip()]
+    order = [ln for kind in ("knee", "hip", "abd") for ln in reversed(lines) if f'_{kind}"' in ln]
+    assert len(order) == 12
+    (tmp_path / "quad3.xml").write_text(head + "<actuator>\n" + "\n".join(order) + "\n</actuator>" + tail)
+    (tmp_path / "q.toml").write_text(QUAD3.read_text())
+    r = load_description(tmp_path / "q.toml")
+    assert r.actuator_joints != quad3.actuator_joints
+    assert sorted(r.actuator_joints) == sorted(quad3.actuator_joints)
+    feet = np.array([[0.05, -0.18], [-0.03, -0.21], [0.02, -0.2], [0.0, -0.16]], np.float32)
+    q_legs = np.asarray(jax.jit(r.leg_ik.solve)(feet))  # (leg, joint), legs FL FR HL HR
+    by_joint = {j: q_legs[i // 3, i % 3] for i, j in enumerate(quad3.actuator_joints)}
+    np.testing.assert_allclose(np.asarray(jax.jit(r.leg_ik)(feet)),
+                               [by_joint[j] for j in r.actuator_joints], atol=1e-7)
+    np.testing.assert_array_equal(r.act_qpos, [quad3.mj_model.joint(j).qposadr[0] for j in r.actuator_joints])
+
+
 def test_leg_ik_derivative_is_that_of_the_solution(quad3):
     """The foot-path gait's target velocities: the jvp (L4) against central differences."""
     import jax
