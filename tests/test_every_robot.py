@@ -12,14 +12,17 @@ import pytest
 from gaitjax.errors import UserError
 from gaitjax.gaits import GAITS, get_gait
 from gaitjax.robots import ROBOTS, get_robot
+from gaitjax.robots.base import model_path
 from gaitjax.rollout import Evaluator, rollout, rollout_keys
 
 DURATION, SETTLE, B = 0.1, 0.04, 4
+#: a robot brought by its own description file (models/examples/quad3.toml)
+QUAD3 = str(model_path("examples/quad3.toml"))
 
 
 def _pairs():
     out = []
-    for rn in sorted(ROBOTS):
+    for rn in sorted(ROBOTS) + [QUAD3]:
         for gn in sorted(GAITS):
             try:
                 get_gait(gn, get_robot(rn))
@@ -30,10 +33,11 @@ def _pairs():
 
 
 PAIRS = _pairs()
+IDS = [f"{r.rsplit('/', 1)[-1]}-{g}" for r, g in PAIRS]
 
 
 def test_every_robot_runs_some_gait():
-    assert {r for r, _ in PAIRS} == set(ROBOTS)
+    assert {r for r, _ in PAIRS} == set(ROBOTS) | {QUAD3}
 
 
 @functools.lru_cache(maxsize=None)
@@ -49,7 +53,7 @@ def _rows(ev, scale):
     return {"servo.kp": (d["servo.kp"] * f).astype(np.float32), "servo.kd": (d["servo.kd"] * f[::-1]).astype(np.float32)}
 
 
-@pytest.mark.parametrize("robot,gait", PAIRS)
+@pytest.mark.parametrize("robot,gait", PAIRS, ids=IDS)
 def test_batch_is_a_loop_of_single_rollouts_in_any_order(robot, gait):
     ev = _evaluator(robot, gait)
     rows, keys = _rows(ev, 1.0), rollout_keys(5, range(B))
@@ -69,7 +73,7 @@ def test_batch_is_a_loop_of_single_rollouts_in_any_order(robot, gait):
     assert np.all(out["energy_elec"] > 0)
 
 
-@pytest.mark.parametrize("robot,gait", PAIRS)
+@pytest.mark.parametrize("robot,gait", PAIRS, ids=IDS)
 def test_new_parameter_values_do_not_recompile(robot, gait):
     ev = _evaluator(robot, gait)
     keys = rollout_keys(6, range(B))

@@ -155,10 +155,10 @@ class ClockTrace:
     A: tuple  #: rotation vector of the model gait (clock space)
     B: tuple  #: rotation vector of the generated gait (leg angles)
     t: np.ndarray  #: (T,) s
-    s: np.ndarray  #: (T, 2) the clock after each tick, the PLH's input, eq. (2)
-    s_legs: np.ndarray  #: (T, 2) h^-1(theta): the legs' phase in clock space, eq. (4)
+    s: np.ndarray  #: (T, 2) the clock after each tick, the PLH's input, RHex eq. (2)
+    s_legs: np.ndarray  #: (T, 2) h^-1(theta): the legs' phase in clock space, RHex eq. (4)
     theta: np.ndarray  #: (T, 2) the measured virtual leg angles, the PLH's output side
-    phi: np.ndarray  #: (T, 2) h(s): the commanded virtual leg angles, eq. (3)
+    phi: np.ndarray  #: (T, 2) h(s): the commanded virtual leg angles, RHex eq. (3)
     model: np.ndarray  #: (M, 2) the model gait (template cycle s = u A), one cycle
     model_vertices: np.ndarray  #: (n, 2) the PLH's domain vertices on it, u_i A
     gait: np.ndarray  #: (M, 2) the generated gait, the polygon through (a_i, b_i)
