@@ -324,10 +324,11 @@ def run_optimize(spec: Spec, out: str, *, overwrite: bool = False, progress: boo
     """
     import jax
 
+    from gaitjax.batch import BatchEvaluator
     from gaitjax.optim import Termination, cmaes_steps, nelder_mead_steps, run_together
     from gaitjax.rollout import get_evaluator, rollout_keys
     from gaitjax.sweep.memory import cap_per_device
-    from gaitjax.sweep.run import _StopFlag
+    from gaitjax.signals import StopFlag
     from gaitjax.versions import versions as _versions
 
     if not spec.is_optimization:
@@ -370,7 +371,7 @@ def run_optimize(spec: Spec, out: str, *, overwrite: bool = False, progress: boo
                        file=sys.stderr, dynamic_ncols=True)
         K = o.instances
         budgets = [o.max_evals // K + (1 if i < o.max_evals % K else 0) for i in range(K)]
-        with _StopFlag("the generation in flight") as stop:
+        with StopFlag("the generation in flight") as stop:
             # every point not finished by an earlier run, each with its K independent runs
             live: list[_Point] = []
             stored = _read_points(f, pts) if best_done.any() else []
@@ -386,6 +387,8 @@ def run_optimize(spec: Spec, out: str, *, overwrite: bool = False, progress: boo
             # populations), at most the device's cap; larger rounds are cut into batches
             batch = max(1, min(cap_per_device(jax.default_backend()),
                                int(math.ceil(max(1, len(jobs)) * gen0 / 8) * 8)))
+            bev = BatchEvaluator(ev)
+            per_device = [max(1, math.ceil(batch / bev.n_devices))]  # halved on out-of-memory
 
             def make_callback(pt: _Point, i: int):
                 def callback(info):
@@ -446,9 +449,13 @@ def run_optimize(spec: Spec, out: str, *, overwrite: bool = False, progress: boo
                     base = {name: np.concatenate([np.full(len(sg[2]), jobs[sg[0]][0].base[name])
                                                   for sg in todo])
                             for name in live[0].base}
-                    mets_all = _evaluate(ev, base, names, Xs, spec.seed, rows, batch, rollout_keys)
+                    flat = base | {name: Xs[:, j] for j, name in enumerate(names)}
+                    # keyed by archive row: a resumed run reproduces every rollout exactly
+                    done = bev.evaluate(bev.rows(flat, rollout_keys(spec.seed, rows)),
+                                        per_device[0])
+                    mets_all, per_device[0] = done.metrics, done.per_device
                     counters["computed"] += len(Xs)
-                    counters["evaluated"] += int(math.ceil(len(Xs) / batch) * batch)
+                    counters["evaluated"] += done.evaluated
                 computed_at = 0
                 out_costs = []
                 for j, r, X, replay in segs:
@@ -494,7 +501,7 @@ def run_optimize(spec: Spec, out: str, *, overwrite: bool = False, progress: boo
             f.attrs["complete"] = np.int8(1)
         f.flush()
         return OptimizeReport(out, o.method, o.metric, results, counters["computed"],
-                              counters["replayed"], counters["evaluated"], batch, interrupted,
+                              counters["replayed"], counters["evaluated"], per_device[0] * bev.n_devices, interrupted,
                               time.perf_counter() - t_start)
     finally:
         f.close()
@@ -546,32 +553,6 @@ def _best_row(costs: np.ndarray):
     if not np.isfinite(c).any():
         return None
     return int(np.argmin(np.where(np.isfinite(c), c, np.inf)))
-
-
-def _evaluate(ev, base: dict, names, X: np.ndarray, seed: int, rows, batch: int,
-              rollout_keys) -> dict[str, np.ndarray]:
-    """Metrics of the rollouts of rows X, in batches of exactly ``batch`` (padded).
-
-    ``base`` holds the fixed parameters, a value or one value per row (rows of several outer
-    points share a batch); ``rows`` are the rows' archive indices, which key their rollouts: a
-    resumed run reproduces every rollout exactly, however the rows were batched.
-    """
-    k = len(X)
-    rows = np.asarray(rows, dtype=np.int64)
-    outs = []
-    for s in range(0, k, batch):
-        Xi = X[s:s + batch]
-        m = len(Xi)
-        take = s + np.minimum(np.arange(batch), m - 1)  # the padding repeats the last row
-        flat = {name: np.broadcast_to(np.asarray(v, np.float32), (k,))[take]
-                for name, v in base.items()}
-        for j, name in enumerate(names):
-            flat[name] = X[take, j].astype(np.float32)
-        res = ev.evaluate(flat, rollout_keys(seed, rows[take]))
-        outs.append({kk: np.asarray(v)[:m] for kk, v in res.items()})
-    from gaitjax.sweep.run import sanitize
-
-    return sanitize({kk: np.concatenate([o[kk] for o in outs]) for kk in outs[0]}, ev.metrics)
 
 
 def _write_rows(f, r: int, X, costs, p: int, mets: dict) -> None:

@@ -134,3 +134,24 @@ class ParamSet:
 
     def defaults(self) -> dict[str, float]:
         return {s.name: s.default_number for s in self.specs}
+
+    def fill(self, flat: Mapping[str, object], dtype=np.float32) -> dict[str, np.ndarray]:
+        """Every parameter's values, in this set's order: the one way defaults are filled in.
+
+        Args:
+          flat: ``{dotted name: value}``, each a scalar or an array (B,), in the parameter's
+            unit (choices as their numbers); names left out take ``default_number``.
+          dtype: of the values returned (the evaluator's ``dtype``: float32 on a GPU).
+
+        Returns:
+          ``{dotted name: array}``: ``flat``'s values cast to ``dtype`` (no copy where they have
+          it already), the defaults as 0-d arrays (callers broadcast them to the batch).
+
+        Raises:
+          KeyError: a name of ``flat`` that is not in this set.
+        """
+        unknown = set(flat) - set(self.names)
+        if unknown:
+            raise KeyError(f"unknown parameters {sorted(unknown)}")
+        return {s.name: np.asarray(flat[s.name] if s.name in flat else s.default_number,
+                                   dtype=dtype) for s in self.specs}

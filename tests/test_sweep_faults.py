@@ -215,18 +215,19 @@ def _oom():
 
 def test_out_of_memory_chunk_is_split_and_retried(spec_file, reference, tmp_path, monkeypatch,
                                                  capsys, evaluator):
+    from gaitjax.batch import BatchEvaluator
     from gaitjax.sweep import run as run_mod
 
-    real = run_mod._ChunkRunner.evaluate
+    real = BatchEvaluator.evaluate_chunk
     calls = []
 
-    def evaluate(self, idx, per_device):
+    def evaluate(self, rows, idx, per_device):
         calls.append(per_device)
         if per_device > BATCH:  # injected before anything is compiled at that size
             raise _oom()
-        return real(self, idx, per_device)
+        return real(self, rows, idx, per_device)
 
-    monkeypatch.setattr(run_mod._ChunkRunner, "evaluate", evaluate)
+    monkeypatch.setattr(BatchEvaluator, "evaluate_chunk", evaluate)
     out = tmp_path / "oom.h5"
     rep = run_mod.run_sweep(load(), str(out), chunk=2 * BATCH, progress=False)
     assert rep.complete and rep.splits == 1 and rep.chunk == BATCH
@@ -240,13 +241,14 @@ def test_out_of_memory_chunk_is_split_and_retried(spec_file, reference, tmp_path
 
 def test_out_of_memory_at_one_rollout_per_device_is_a_clear_error(spec_file, tmp_path,
                                                                   monkeypatch, evaluator):
+    from gaitjax.batch import BatchEvaluator
     from gaitjax.errors import UserError
     from gaitjax.sweep import run as run_mod
 
-    def evaluate(self, idx, per_device):
+    def evaluate(self, rows, idx, per_device):
         raise _oom()
 
-    monkeypatch.setattr(run_mod._ChunkRunner, "evaluate", evaluate)
+    monkeypatch.setattr(BatchEvaluator, "evaluate_chunk", evaluate)
     out = tmp_path / "oom1.h5"
     with pytest.raises(UserError, match="out of memory even at one rollout per device"):
         run_mod.run_sweep(load(), str(out), chunk=2, progress=False)
@@ -313,20 +315,21 @@ def test_free_memory_from_device_memory_stats():
 
 def test_nan_rollout_is_flagged_and_the_sweep_goes_on(spec_file, reference, tmp_path, monkeypatch,
                                                      evaluator):
+    from gaitjax.batch import BatchEvaluator
     from gaitjax.sweep import run as run_mod
 
-    real = run_mod._ChunkRunner.evaluate
+    real = BatchEvaluator.evaluate_chunk
     seen = []
 
-    def evaluate(self, idx, per_device):
-        res = {k: np.array(v) for k, v in real(self, idx, per_device).items()}
+    def evaluate(self, rows, idx, per_device):
+        res = {k: np.array(v) for k, v in real(self, rows, idx, per_device).items()}
         seen.append(int(idx[0]))
         if idx[0] == BATCH:  # chunk 2: one rollout's physics blew up into NaN
             for m in ("cot", "distance", "energy_elec", "height"):
                 res[m][3] = np.nan
         return res
 
-    monkeypatch.setattr(run_mod._ChunkRunner, "evaluate", evaluate)
+    monkeypatch.setattr(BatchEvaluator, "evaluate_chunk", evaluate)
     out = tmp_path / "nan.h5"
     rep = run_mod.run_sweep(load(), str(out), chunk=BATCH, progress=False)
     assert rep.complete and rep.nan == 1 and seen == [0, BATCH, 2 * BATCH]

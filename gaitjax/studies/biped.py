@@ -38,7 +38,6 @@ import argparse
 import math
 import os
 import sys
-import time
 
 import numpy as np
 
@@ -77,27 +76,29 @@ def randomise(n: int, seed: int) -> dict[str, np.ndarray]:
 
 
 def run_rows(ev, rows: list[dict], seed: int, chunk: int = CHUNK) -> dict[str, np.ndarray]:
-    """Metrics of every row (a dict of parameter values), in batched chunks; keys by row index."""
+    """Metrics (n,) of every row (a dict of parameter values), in padded chunks of ``chunk``
+    rollouts (one compile); row i's rollout key is ``rollout_keys(seed, i)``. Also returns
+    ``"params"``: the rows' values of every name any row sets (defaults where a row has none)."""
+    from gaitjax.batch import BatchEvaluator
     from gaitjax.rollout import rollout_keys
 
     if chunk > 64:
         raise UserError(f"chunk {chunk} is over 64, the CPU batch limit")
+    bev = BatchEvaluator(ev)
+    flat = row_params(ev, rows)
+    done = bev.evaluate(bev.rows(flat, rollout_keys(seed, range(len(rows)))),
+                        max(1, chunk // bev.n_devices),
+                        on_chunk=lambda c: print(f"  rows {c.idx[0]}-{c.idx[-1]}: {c.seconds:.1f} s",
+                                                 flush=True))
+    return done.metrics | {"params": flat}
+
+
+def row_params(ev, rows: list[dict]) -> dict[str, np.ndarray]:
+    """Flat parameters (n,) in ``ev.dtype`` of every name any of the ``rows`` sets, each row's
+    value or, where it sets none, the default (:meth:`gaitjax.params.ParamSet.fill`)."""
     names = sorted({k for r in rows for k in r})
-    defaults = ev.param_set.defaults()
-    flat = {n: np.array([r.get(n, defaults[n]) for r in rows], np.float32) for n in names}
-    keys = rollout_keys(seed, range(len(rows)))
-    out: dict[str, list] = {}
-    for a in range(0, len(rows), chunk):
-        b = min(a + chunk, len(rows))
-        pad = chunk - (b - a)  # one batch size: one compile
-        part = {n: np.concatenate([v[a:b], np.repeat(v[b - 1:b], pad)]) for n, v in flat.items()}
-        k = np.concatenate([np.asarray(keys[a:b]), np.repeat(np.asarray(keys[b - 1:b]), pad, 0)])
-        t0 = time.time()
-        res = ev.evaluate(part, k)
-        print(f"  rows {a}-{b - 1}: {time.time() - t0:.1f} s", flush=True)
-        for m, v in res.items():
-            out.setdefault(m, []).append(v[: b - a])
-    return {m: np.concatenate(v) for m, v in out.items()} | {"params": flat}
+    defaults = ev.param_set.fill({}, ev.dtype)
+    return {n: np.array([r.get(n, defaults[n]) for r in rows], ev.dtype) for n in names}
 
 
 def _condition_rows(conditions, trials: int, seed: int):
@@ -284,10 +285,7 @@ def traces(ev, seed: int):
     from gaitjax.rollout import rollout_keys
 
     rows = [{"sbg.mode": -1.0, **COURSES["I"]}, {"sbg.mode": -1.0, **COURSES["II"]}]
-    names = sorted({k for r in rows for k in r})
-    defaults = ev.param_set.defaults()
-    flat = {n: np.array([r.get(n, defaults[n]) for r in rows], np.float32) for n in names}
-    out, tr = ev.record(flat, rollout_keys(seed, [0, 1]))
+    out, tr = ev.record(row_params(ev, rows), rollout_keys(seed, [0, 1]))
     return ev.time, out, tr
 
 

@@ -86,6 +86,7 @@ def run(*, trials: int = 32, duration: float = 8.0, settle: float = 2.0, seed: i
         walls_deg=(75.0, 90.0), rate: float = 0.05, k_c: float = 1.0, law: str = "deadband",
         k_p: float = 0.005, log=print):
     """Run the study; returns {wall_deg: {controller: {"metrics", "extras", "stats"}}, ...}."""
+    from gaitjax.batch import BatchEvaluator
     from gaitjax.rollout import get_evaluator, rollout_keys
     from gaitjax.studies.climbing import profile_stats
 
@@ -94,6 +95,7 @@ def run(*, trials: int = 32, duration: float = 8.0, settle: float = 2.0, seed: i
     if not 0 < settle < duration:
         raise UserError(f"--settle must lie in (0, duration), got {settle} for duration {duration}")
     ev = get_evaluator("rise", "offsets", float(duration), float(settle))
+    bev = BatchEvaluator(ev, extras=True)
     duty = ev.param_set["offsets.duty"].default_number
     cond = conditions(trials, seed)
     keys = rollout_keys(seed, range(2 * trials))
@@ -101,7 +103,8 @@ def run(*, trials: int = 32, duration: float = 8.0, settle: float = 2.0, seed: i
     for w in walls_deg:
         t0 = time.perf_counter()
         flat = batch(cond, math.radians(w), rate, k_c, law, k_p)
-        met, ex = ev.evaluate_extras(flat, keys)
+        done = bev.evaluate(bev.rows(flat, keys))  # one chunk, at most the platform's cap
+        met, ex = done.metrics, done.extras
         log(f"wall {w:g} deg: {2 * trials} rollouts of {duration:g} s in {time.perf_counter() - t0:.1f} s")
         per = {}
         for ci, name in enumerate(CONTROLLERS):

@@ -36,14 +36,9 @@ def grid_params(spec: Spec, indices: np.ndarray | None = None) -> dict[str, np.n
         flat = _check_indices(indices, spec.size)
     coords = np.unravel_index(flat, spec.shape) if spec.axes else ()
     swept = {ax.param: ax.values[c] for ax, c in zip(spec.axes, coords)}
-    out: dict[str, np.ndarray] = {}
-    for ps in spec.params.specs:
-        if ps.name in swept:
-            out[ps.name] = swept[ps.name].astype(np.float32)
-        else:
-            v = spec.fixed[ps.name] if ps.name in spec.fixed else ps.default_number
-            out[ps.name] = np.full(flat.shape, v, dtype=np.float32)
-    return out
+    given = {k: v for k, v in spec.fixed.items() if k in spec.params} | swept
+    return {name: np.broadcast_to(v, flat.shape).copy() if v.ndim == 0 else v
+            for name, v in spec.params.fill(given, np.float32).items()}
 
 
 def _check_indices(indices, size: int) -> np.ndarray:

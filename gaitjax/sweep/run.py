@@ -42,7 +42,9 @@ from typing import Callable
 
 import numpy as np
 
+from gaitjax.batch import BatchEvaluator, OutOfMemory, Rows
 from gaitjax.errors import UserError
+from gaitjax.signals import StopFlag
 from gaitjax.metrics import METRICS
 from gaitjax.sweep import memory
 from gaitjax.sweep import store as store_mod
@@ -100,67 +102,6 @@ def default_chunk(n: int) -> int:
     return max(1, min(n, memory.cap_per_device(jax.default_backend())))
 
 
-def nan_rows(results: dict[str, np.ndarray], metrics=METRICS) -> np.ndarray:
-    """Rollouts (bool, one per row) with a NaN in any float metric."""
-    n = len(next(iter(results.values())))
-    bad = np.zeros(n, bool)
-    for spec in metrics:
-        if spec.kind == "float" and spec.name in results:
-            bad |= np.isnan(np.asarray(results[spec.name]))
-    return bad
-
-
-def sanitize(results: dict[str, np.ndarray], metrics=METRICS) -> dict[str, np.ndarray]:
-    """Guarantee the contract of the metrics: a rollout with any NaN is a failed, diverged one.
-
-    The rollout already masks non-finite states; this is the last line of defence, so that no
-    NaN ever reaches a heat map.
-    """
-    out = {k: np.array(v) for k, v in results.items()}
-    bad = nan_rows(out, metrics)
-    if bad.any():
-        for spec in metrics:
-            v = out.get(spec.name)
-            if v is None:
-                continue
-            if spec.kind == "flag" and spec.name in ("diverged", "failed"):
-                v[bad] = 1
-            elif spec.kind == "float" and spec.cost:  # CoT, f_e, ...: a failed rollout's cost
-                v[bad] = np.inf
-            elif spec.kind == "float":
-                v[bad & np.isnan(v)] = 0.0
-    return out
-
-
-class _StopFlag:
-    """SIGINT/SIGTERM handler that asks the loop to stop after the chunk in flight."""
-
-    def __init__(self, what: str = "the chunk in flight"):
-        self.stop = False
-        self.what = what
-        self._old = {}
-
-    def _handle(self, signum, frame):
-        if self.stop:  # a second signal: stop now
-            raise KeyboardInterrupt
-        self.stop = True
-        print(f"\ngaitjax: {signal.Signals(signum).name} received, stopping after {self.what}",
-              file=sys.stderr, flush=True)
-
-    def __enter__(self):
-        for s in (signal.SIGINT, signal.SIGTERM):
-            try:
-                self._old[s] = signal.signal(s, self._handle)
-            except ValueError:  # not the main thread
-                pass
-        return self
-
-    def __exit__(self, *exc):
-        for s, h in self._old.items():
-            signal.signal(s, h)
-        return False
-
-
 class _TestHooks:
     """The ``GAITJAX_TEST_KILL`` hook (module docstring); inert when the variable is unset."""
 
@@ -186,69 +127,6 @@ class _TestHooks:
             print(f"gaitjax: test hook: {signal.Signals(signum).name} at {point} of chunk "
                   f"{self.chunk}", file=sys.stderr, flush=True)
             os.kill(os.getpid(), signum)
-
-
-class _ChunkRunner:
-    """Evaluates padded chunks of the grid with one compiled function per chunk size."""
-
-    def __init__(self, ev, place: Placement, params: dict[str, np.ndarray], keys: np.ndarray,
-                 budget: int | None, hooks: _TestHooks):
-        from gaitjax.params import nest
-
-        self.ev, self.place, self.budget, self.hooks = ev, place, budget, hooks
-        self._nest = nest
-        self.dtype = np.dtype(next(iter(_leaves(ev.full_params({}, 1)))).dtype)
-        unknown = set(params) - set(ev.param_set.names)
-        if unknown:
-            raise KeyError(f"unknown parameters {sorted(unknown)}")
-        self.params = {s.name: (params[s.name].astype(self.dtype, copy=False) if s.name in params
-                                else None, s.default_number) for s in ev.param_set.specs}
-        self.keys = keys
-        self.compiled_sizes: dict[int, tuple] = {}
-        self.compile_s = 0.0
-
-    def _host_args(self, pad: np.ndarray):
-        size = len(pad)
-        flat = {name: (v[pad] if v is not None else np.full(size, d, self.dtype))
-                for name, (v, d) in self.params.items()}
-        return self._nest(flat), self.keys[pad]
-
-    def compiled(self, per_device: int):
-        """(jax Compiled, Footprint or None) of the chunk function for ``per_device`` rollouts
-        on each device; compiled once per size (and shared with Evaluator.evaluate)."""
-        if per_device not in self.compiled_sizes:
-            t0 = time.perf_counter()
-            tree, keys = self._host_args(np.zeros(per_device * self.place.n, np.int64))
-            lowered = self.ev.batched.lower(self.place.abstract(tree), self.place.abstract(keys))
-            c = lowered.compile()
-            self.compile_s += time.perf_counter() - t0
-            self.compiled_sizes[per_device] = (c, memory.footprint(c, per_device))
-        return self.compiled_sizes[per_device]
-
-    def footprint(self, per_device: int):
-        return self.compiled(per_device)[1]
-
-    def evaluate(self, idx: np.ndarray, per_device: int) -> dict[str, np.ndarray]:
-        """Metrics (numpy, one row per entry of ``idx``) of the rollouts ``idx`` (flat indices),
-        run as one chunk of ``per_device x devices`` rollouts padded with copies of the last."""
-        c, fp = self.compiled(per_device)
-        if self.budget is not None and fp is not None and fp.total_bytes > self.budget:
-            raise memory.ChunkTooLarge(
-                f"a chunk of {per_device} rollouts per device needs {memory.fmt_bytes(fp.total_bytes)}"
-                f" per device, {memory.fmt_bytes(self.budget)} are free")
-        size = per_device * self.place.n
-        pad = np.concatenate([idx, np.full(size - len(idx), idx[-1], dtype=idx.dtype)])
-        tree, keys = self._host_args(pad)
-        out = c(self.place.put(tree), self.place.put(keys))
-        self.hooks.at("evaluating")
-        res = self.place.fetch(out)
-        return {m: np.asarray(v)[:len(idx)] for m, v in res.items()}
-
-
-def _leaves(tree):
-    import jax
-
-    return jax.tree.leaves(tree)
 
 
 def _say(msg: str) -> None:
@@ -333,7 +211,8 @@ def run_sweep(spec: Spec, out: str, *, chunk: int | None = None, overwrite: bool
         if place.multi_process:
             budget = place.min_over_processes(-1 if budget is None else budget)
             budget = None if budget < 0 else budget
-        runner = _ChunkRunner(ev, place, grid_params(spec), keys, budget, hooks)
+        runner = BatchEvaluator(ev, place, budget, on_dispatch=lambda: hooks.at("evaluating"))
+        rows = runner.rows(grid_params(spec), keys)
 
         # The chunk depends on the grid (or what the file says), not on what is left: a resumed
         # sweep runs the same compiled shape with the same chunk boundaries.
@@ -367,45 +246,30 @@ def run_sweep(spec: Spec, out: str, *, chunk: int | None = None, overwrite: bool
                        dynamic_ncols=True)
         computed = evaluated = n_chunks = splits = nan = 0
         interrupted, noted = False, False
-        pos, k = 0, 0
+        pos = 0
+
+        def start(k, total_k, idx, size):
+            hooks.chunk = k
+            if verbose and place.lead:
+                _say(f"chunk {k}/{total_k}: evaluating rollouts {idx[0]}..{idx[-1]} "
+                     f"({len(idx)} + {size - len(idx)} padding)")
+
+        def split(size, new_b, reason):
+            nonlocal b, limit, noted, splits
+            b, limit, noted = new_b, "split", False
+            splits += 1
+            if place.lead:
+                _say(f"chunk of {size} rollouts out of memory ({reason}); split: "
+                     f"retrying in chunks of {new_b * n_dev}")
+
         store_mod._between_flushes = lambda: hooks.at("torn")
         try:
-            with _StopFlag() as flag:
-                while pos < len(missing):
-                    size = b * n_dev
-                    idx = missing[pos:pos + size]
-                    k += 1
-                    hooks.chunk = k
-                    total_k = k - 1 + math.ceil((len(missing) - pos) / size)
-                    if verbose and place.lead:
-                        _say(f"chunk {k}/{total_k}: evaluating rollouts {idx[0]}..{idx[-1]} "
-                             f"({len(idx)} + {size - len(idx)} padding)")
-                    tc = time.perf_counter()
-                    try:
-                        res = runner.evaluate(idx, b)
-                    except Exception as e:  # noqa: BLE001 - only out-of-memory is handled
-                        if not memory.is_oom(e):
-                            raise
-                        evaluated += size
-                        k -= 1
-                        reason = " ".join(str(e).split())[:160]
-                        if place.multi_process:
-                            raise UserError(f"{out}: out of memory at {b} rollouts per device "
-                                            f"({reason}); rerun with a smaller --chunk") from None
-                        if b == 1:
-                            raise UserError(f"{out}: out of memory even at one rollout per "
-                                            f"device ({reason})") from None
-                        b, limit, noted = max(1, b // 2), "split", False
-                        splits += 1
-                        if place.lead:
-                            _say(f"chunk of {size} rollouts out of memory ({reason}); split: "
-                                 f"retrying in chunks of {b * n_dev}")
-                        continue
-                    evaluated += size
+            with StopFlag() as flag:
+                for c in runner.chunks(rows, b, missing, on_start=start, on_split=split):
+                    idx, res, bad = c.idx, c.metrics, c.nan
+                    evaluated += c.evaluated
                     n_chunks += 1
-                    bad = nan_rows(res, metrics)
                     nan += int(bad.sum())
-                    res = sanitize(res, metrics)
                     if st is not None:
                         if not noted:
                             fp = runner.footprint(b)
@@ -419,15 +283,21 @@ def run_sweep(spec: Spec, out: str, *, chunk: int | None = None, overwrite: bool
                     if bar is not None:
                         bar.update(len(idx))
                     if verbose and place.lead:
-                        _say(f"chunk {k}/{total_k}: wrote {len(idx)} rollouts in "
-                             f"{time.perf_counter() - tc:.2f} s ({int(res['failed'].sum())} "
+                        _say(f"chunk {c.number}/{c.total}: wrote {len(idx)} rollouts in "
+                             f"{c.seconds:.2f} s ({int(res['failed'].sum())} "
                              f"failed{f', {int(bad.sum())} NaN' if bad.any() else ''}); "
                              f"{done_before + computed}/{spec.size} done")
                     if on_chunk is not None:
-                        on_chunk(k, total_k)
+                        on_chunk(c.number, c.total)
                     if place.any_process(flag.stop) and pos < len(missing):
                         interrupted = True
                         break
+        except OutOfMemory as e:
+            if e.multi_process:
+                raise UserError(f"{out}: out of memory at {e.per_device} rollouts per device "
+                                f"({e.reason}); rerun with a smaller --chunk") from None
+            raise UserError(f"{out}: out of memory even at one rollout per "
+                            f"device ({e.reason})") from None
         except KeyboardInterrupt:
             interrupted = True
         finally:
