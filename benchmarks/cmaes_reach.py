@@ -30,8 +30,9 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
-from gaitjax.optimize import evals_to_reach, load_optimization, match_point  # noqa: E402
-from gaitjax.plot import panel_minima  # noqa: E402
+from gaitjax.optimize.report import evals_to_reach  # noqa: E402
+from gaitjax.store.optimization import load_optimization, match_point  # noqa: E402
+from gaitjax.store.panels import panel_minima  # noqa: E402
 
 
 def first_hits(d, p: int, target: float) -> tuple[np.ndarray, np.ndarray]:

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gaitjax.sweep.store import read_results
+from gaitjax.store.panels import load_results, panels_of
 
 
 @dataclass
@@ -55,10 +55,10 @@ def low_cost_regions(path, metric: str = "cot", factor: float = 2.0, x: str | No
     """
     from gaitjax.gaits.ellipse import gait_name
 
-    axes, data, attrs = read_results(path)
-    v = np.asarray(data[metric], dtype=float)
-    names = list(axes)
-    numeric = [n for n in names if np.asarray(axes[n]).dtype.kind in "fiu"]
+    d = load_results(path, metric)
+    names = [a.name for a in d.axes]
+    axes = {a.name: a.coords for a in d.axes}
+    numeric = [a.name for a in d.axes if not a.is_choice]
     if x is None or y is None:
         ranked = sorted(numeric, key=lambda n: -len(axes[n]))
         x, y = x or ranked[0], y or [n for n in ranked if n != (x or ranked[0])][0]
@@ -66,16 +66,16 @@ def low_cost_regions(path, metric: str = "cot", factor: float = 2.0, x: str | No
     others = [i for i in range(len(names)) if i not in (xi, yi)]
     yv = np.asarray(axes[y], dtype=float)
     wrap = len(yv) > 2 and yv[0] == 0 and abs(yv[-1] + (yv[1] - yv[0]) - 2 * np.pi) < 1e-6
-    moved = np.moveaxis(v, [*others, xi, yi], list(range(v.ndim)))
-    panel_shape = moved.shape[:len(others)]
+    attrs = d.attrs
     regions = []
-    for pidx in np.ndindex(*panel_shape) if others else [()]:
-        grid = moved[pidx]
+    for panel, combo in panels_of(d, others):
+        grid, _ = d.panel(others, combo)
+        if xi > yi:  # rows x, columns y
+            grid = grid.T
         finite = np.isfinite(grid)
         if not finite.any():
             continue
         best = grid[finite].min()
-        panel = {names[o]: axes[names[o]][k] for o, k in zip(others, pidx)}
         for comp in connected_regions(finite & (grid <= factor * best), wrap_y=wrap):
             if comp.sum() < min_size:
                 continue

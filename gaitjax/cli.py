@@ -25,6 +25,7 @@ import os
 import sys
 from pathlib import Path
 
+from gaitjax.cache import enable_compile_cache
 from gaitjax.errors import UserError
 
 EXIT_USER_ERROR = 2
@@ -37,21 +38,6 @@ def _quiet_jax_logs():
     import logging
 
     logging.getLogger("jax._src.xla_bridge").setLevel(logging.ERROR)
-
-
-def _enable_compile_cache():
-    """Persist XLA compilations across processes (``GAITJAX_CACHE``, default ~/.cache/gaitjax)."""
-    cache = os.environ.get("GAITJAX_CACHE", str(Path.home() / ".cache" / "gaitjax" / "xla"))
-    if cache.lower() in ("", "0", "off", "none"):
-        return
-    try:
-        import jax
-
-        os.makedirs(cache, exist_ok=True)
-        jax.config.update("jax_compilation_cache_dir", cache)
-        jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
-    except Exception:  # noqa: BLE001 - the cache is an optimisation only
-        pass
 
 
 def _load(spec_path: str):
@@ -74,7 +60,7 @@ def cmd_sweep(a) -> int:
         spec = spec.with_seed(a.seed)
     out = a.output or f"{spec.name}.h5"
     _quiet_jax_logs()
-    _enable_compile_cache()
+    enable_compile_cache()
     import jax
 
     from gaitjax.sweep.memory import fmt_bytes
@@ -128,7 +114,7 @@ def cmd_optimize(a) -> int:
         spec = spec.with_optimize(**changes)
     out = a.output or f"{spec.name}.h5"
     _quiet_jax_logs()
-    _enable_compile_cache()
+    enable_compile_cache()
     from gaitjax.optimize import outer_points, run_optimize
 
     o = spec.optimize
@@ -166,7 +152,7 @@ def cmd_refine(a) -> int:
         raise UserError(f"{a.start}: no such file")
     out = a.output or f"{spec.name}_refined.h5"
     _quiet_jax_logs()
-    _enable_compile_cache()
+    enable_compile_cache()
     from gaitjax.refine import run_refine, summary_lines
 
     print(f"gaitjax: refining {', '.join(spec.free_names)} of {spec.name} by {a.optimizer} on the mean "
@@ -221,10 +207,10 @@ def cmd_plot(a) -> int:
 
     if not Path(a.results).is_file():
         raise UserError(f"{a.results}: no such file")
-    from gaitjax.optimize import is_optimization_file
+    from gaitjax.store.optimization import is_optimization_file
 
     if is_optimization_file(a.results):
-        from gaitjax.optimize import compare_with_grid
+        from gaitjax.optimize.report import compare_with_grid
         from gaitjax.plot import plot_samples
 
         png = a.output or str(Path(a.results).with_suffix("")) + "_samples.png"
@@ -243,11 +229,12 @@ def cmd_plot(a) -> int:
 
 
 def cmd_info(a) -> int:
-    from gaitjax.sweep.store import read_results
+    from gaitjax.store.sweep import read_results
 
     if not Path(a.results).is_file():
         raise UserError(f"{a.results}: no such file")
-    from gaitjax.optimize import info_lines, is_optimization_file
+    from gaitjax.optimize.report import info_lines
+    from gaitjax.store.optimization import is_optimization_file
 
     if is_optimization_file(a.results):
         print("\n".join(info_lines(a.results)))

@@ -25,7 +25,7 @@ def cell_report(path, index: tuple[int, ...], diagram: bool = True):
     the robot has no foot sites)."""
     from gaitjax.registry import REGISTRY
     from gaitjax.sweep.spec import parse_spec
-    from gaitjax.sweep.store import read_results
+    from gaitjax.store.sweep import read_results
 
     axes, data, attrs = read_results(path)
     names = list(axes)
@@ -60,14 +60,14 @@ def heatmap_widget(path, metric: str = "cot", x: str | None = None, y: str | Non
     except ImportError as e:
         raise UserError(f"the interactive heat map needs the notebooks extra "
                         f"(pip install 'gaitjax[notebooks]'): {e}") from None
-    from gaitjax.plot import _choose_axes, _load, _panels
+    from gaitjax.store.panels import choose_axes, load_results, panels_of
 
-    d = _load(str(path), metric)
-    xi, yi, others = _choose_axes(d, x, y)
+    d = load_results(str(path), metric)
+    xi, yi, others = choose_axes(d, x, y)
     if yi is None:
         raise UserError(f"{path}: the interactive heat map needs two numeric axes")
     ax_x, ax_y = d.axes[xi], d.axes[yi]
-    panels = _panels(d, others)
+    panels = panels_of(d, others)
     n = len(panels)
     cols = min(n, 3)
     rows = math.ceil(n / cols)
@@ -77,10 +77,7 @@ def heatmap_widget(path, metric: str = "cot", x: str | None = None, y: str | Non
     finite = d.values[np.isfinite(d.values)]
     log = finite.size and finite.min() > 0 and finite.max() / finite.min() > 20
     for k, (coords, combo) in enumerate(panels):
-        sel: list = [slice(None)] * len(d.axes)
-        for i, c in zip(others, combo):
-            sel[i] = c
-        v = d.values[tuple(sel)]
+        v, _ = d.panel(others, combo)
         if xi < yi:  # rows = y, columns = x
             v = v.T
         z = np.where(np.isfinite(v), np.log10(v) if log else v, np.nan)

@@ -1,6 +1,6 @@
 """Heat maps of a sweep's results, like the cost-of-transport figures of the Minitaur study.
 
-:func:`plot_heatmaps` draws one metric of a results file (see :mod:`gaitjax.sweep.store`):
+:func:`plot_heatmaps` draws one metric of a results file (see :mod:`gaitjax.store.sweep`):
 
 * two axes span each heat map (x and y); every other axis gives one panel per value (per
   combination of values with several), side by side on a shared colour scale;
@@ -18,11 +18,8 @@ state, so it is safe in notebooks and headless.
 
 from __future__ import annotations
 
-import itertools
 import math
 import os
-import re
-from dataclasses import dataclass
 
 import numpy as np
 from matplotlib import colors as mcolors
@@ -33,8 +30,10 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
 from gaitjax.errors import UserError
+from gaitjax.store.panels import (CAT_FAILED, CAT_NONFINITE, CAT_OK, CAT_PENDING, FAILED_METRIC,
+                                  PanelMin, Results, best_cells, choose_axes, load_results,
+                                  panel_minima, panels_of)
 from gaitjax.sweep.grid import resolve_axis_name
-from gaitjax.sweep.store import DONE, read_results
 
 #: Perceptually uniform colormap of the metric values.
 CMAP = "viridis"
@@ -45,222 +44,15 @@ PENDING_HATCH = "////"
 PENDING_HATCH_COLOR = "#9a9a9a"
 #: Automatic log colour scale when the finite values span more than this factor.
 LOG_SPAN = 20.0
-#: Name of the flag metric marking failed rollouts.
-FAILED_METRIC = "failed"
 #: Most panels one figure draws.
 MAX_PANELS = 24
-
-_CAT_OK, _CAT_FAILED, _CAT_NONFINITE, _CAT_PENDING = 0, 1, 2, 3
-
-
-@dataclass(frozen=True)
-class PanelMin:
-    """The best cell of one panel (or one series of a line plot).
-
-    Attributes:
-      panel: coordinates of the panel axes, ``{axis: value or label}`` (empty for one panel).
-      value: the best finite metric value, or ``None`` when the panel has none.
-      index: its grid index, one int per axis in file order, or ``None``.
-      point: coordinates of every axis at that cell (raw units; labels for choice axes).
-      lower_is_better: whether "best" is the minimum.
-    """
-
-    panel: dict
-    value: float | None
-    index: tuple[int, ...] | None
-    point: dict
-    lower_is_better: bool
-
-
-# ----------------------------------------------------------------------------------------------
-# Loading and arranging
-
-
-@dataclass(frozen=True)
-class _AxisView:
-    """How one axis is drawn: positions, cell edges, labels (all in display units)."""
-
-    name: str
-    short: str  # leaf name when unique, for notes
-    coords: np.ndarray  # file values (float64) or labels (str)
-    is_choice: bool
-    scale: float
-    unit: str  # display unit ("" for dimensionless)
-
-    @property
-    def size(self) -> int:
-        return len(self.coords)
-
-    @property
-    def order(self) -> np.ndarray:
-        """Permutation putting the axis in increasing display order."""
-        return np.arange(self.size) if self.is_choice else np.argsort(self.coords, kind="stable")
-
-    @property
-    def positions(self) -> np.ndarray:
-        """Display position of each point, in increasing order (after :attr:`order`)."""
-        if self.is_choice:
-            return np.arange(self.size, dtype=float)
-        return np.asarray(self.coords, dtype=float)[self.order] / self.scale
-
-    @property
-    def edges(self) -> np.ndarray:
-        """Cell edges, shape ``(size + 1,)``: midpoints, half a spacing beyond the ends."""
-        p = self.positions
-        if p.size == 1:
-            return np.array([p[0] - 0.5, p[0] + 0.5])
-        mid = 0.5 * (p[1:] + p[:-1])
-        return np.concatenate([[p[0] - (mid[0] - p[0])], mid, [p[-1] + (p[-1] - mid[-1])]])
-
-    @property
-    def label(self) -> str:
-        return f"{self.name} [{self.unit}]" if self.unit else self.name
-
-    def fmt(self, i: int) -> str:
-        """Coordinate ``i`` (file order) as text, in display units."""
-        if self.is_choice:
-            return str(self.coords[i])
-        v = float(self.coords[i]) / self.scale
-        return f"{v:.3g} {self.unit}".rstrip()
-
-
-def _pretty_unit(u: str) -> str:
-    u = (u or "").strip()
-    return "" if u in ("", "1") else re.sub(r"\bpi\b", "π", u)
-
-
-@dataclass(frozen=True)
-class _Data:
-    path: str
-    attrs: dict
-    axes: list[_AxisView]
-    values: np.ndarray  # float64, grid shape
-    category: np.ndarray  # int8, grid shape: _CAT_*
-    metric: str
-    metric_unit: str
-    lower_is_better: bool
-
-
-def _load(path, metric: str) -> _Data:
-    path = os.fspath(path)
-    axes, data, attrs = read_results(path)
-    names = list(axes)
-    if not names:
-        raise UserError(f"{path}: the sweep has no axes, nothing to plot")
-    metrics = attrs["metric_names"]
-    if metric not in metrics:
-        raise UserError(f"{path}: unknown metric {metric!r} (valid: {', '.join(metrics)})")
-    var = attrs["variables"]
-    leaves = [n.split(".", 1)[-1] for n in names]
-    views = []
-    for n, leaf in zip(names, leaves):
-        a = var[n]
-        is_choice = axes[n].dtype.kind in "US"
-        scale = float(a.get("display_scale", 1.0)) if not is_choice else 1.0
-        unit = a.get("display_units", a.get("units", "")) if not is_choice else ""
-        views.append(_AxisView(name=n, short=leaf if leaves.count(leaf) == 1 else n,
-                               coords=axes[n], is_choice=is_choice, scale=scale,
-                               unit=_pretty_unit(str(unit))))
-    raw = data[metric]
-    values = raw.astype(np.float64)
-    if var[metric].get("kind") == "flag":
-        values[raw < 0] = np.nan
-    done = data[DONE]
-    cat = np.full(values.shape, _CAT_OK, dtype=np.int8)
-    cat[~np.isfinite(values)] = _CAT_NONFINITE
-    if FAILED_METRIC in data and metric != FAILED_METRIC:
-        cat[data[FAILED_METRIC] == 1] = _CAT_FAILED
-    cat[~done] = _CAT_PENDING
-    return _Data(path=path, attrs=attrs, axes=views, values=values, category=cat, metric=metric,
-                 metric_unit=_pretty_unit(var[metric].get("units", "")),
-                 lower_is_better=bool(var[metric].get("lower_is_better", 1)))
-
-
-def _choose_axes(d: _Data, x: str | None, y: str | None) -> tuple[int, int | None, list[int]]:
-    """Positions (in file order) of the x axis, the y axis (None: 1-D plot) and the others."""
-    names = [a.name for a in d.axes]
-    xi = names.index(resolve_axis_name(x, names)) if x is not None else None
-    yi = names.index(resolve_axis_name(y, names)) if y is not None else None
-    if xi is not None and xi == yi:
-        raise UserError(f"x and y are the same axis {names[xi]!r}")
-    # Candidates for an automatic choice: numeric axes with >= 2 points, largest first.
-    cands = sorted((i for i, a in enumerate(d.axes) if not a.is_choice and a.size >= 2
-                    and i not in (xi, yi)), key=lambda i: (-d.axes[i].size, i))
-    if xi is None and yi is None:
-        if len(cands) >= 2:
-            xi, yi = sorted(cands[:2])  # the two largest, in file order
-        elif cands:
-            xi = cands[0]
-        else:  # only choice or single-point axes: a bar plot over the largest
-            xi = max(range(len(names)), key=lambda i: (d.axes[i].size, -i))
-    elif xi is None:
-        if cands:
-            xi = cands[0]
-        else:
-            xi, yi = yi, None
-    elif yi is None and cands:
-        yi = cands[0]
-    others = [i for i in range(len(names)) if i not in (xi, yi)]
-    return xi, yi, others
-
-
-def _panels(d: _Data, others: list[int]) -> list[tuple[dict, tuple]]:
-    """``[(panel coords, index tuple over `others`), ...]`` for every combination."""
-    out = []
-    for combo in itertools.product(*(range(d.axes[i].size) for i in others)):
-        coords = {d.axes[i].name: _coord(d.axes[i], k) for i, k in zip(others, combo)}
-        out.append((coords, combo))
-    return out
-
-
-def _coord(a: _AxisView, k: int):
-    return str(a.coords[k]) if a.is_choice else float(a.coords[k])
-
-
-def _best(d: _Data, others: list[int]) -> list[PanelMin]:
-    """Best valid cell of each panel (combination of the ``others`` axes), in C order."""
-    out = []
-    for coords, combo in _panels(d, others):
-        sel: list = [slice(None)] * len(d.axes)
-        for i, k in zip(others, combo):
-            sel[i] = k
-        vals = d.values[tuple(sel)]
-        ok = d.category[tuple(sel)] == _CAT_OK
-        free = [i for i in range(len(d.axes)) if i not in others]  # xi, yi in file order
-        if not ok.any():
-            out.append(PanelMin(coords, None, None, {}, d.lower_is_better))
-            continue
-        masked = np.where(ok, vals, np.inf if d.lower_is_better else -np.inf)
-        j = int(np.argmin(masked) if d.lower_is_better else np.argmax(masked))
-        sub = np.unravel_index(j, vals.shape)
-        index = [0] * len(d.axes)
-        for i, k in zip(others, combo):
-            index[i] = k
-        for i, k in zip(free, sub):
-            index[i] = int(k)
-        point = {a.name: _coord(a, index[n]) for n, a in enumerate(d.axes)}
-        out.append(PanelMin(coords, float(vals[sub]), tuple(index), point, d.lower_is_better))
-    return out
-
-
-def panel_minima(path, metric: str = "cot", x: str | None = None,
-                 y: str | None = None) -> list[PanelMin]:
-    """The best cell of every panel that :func:`plot_heatmaps` draws with the same arguments.
-
-    Cells that failed, are not finite or not computed are skipped. Panels come in C order over
-    the panel axes (file order). For a 1-D plot, each series is one entry.
-    """
-    d = _load(path, metric)
-    xi, yi, others = _choose_axes(d, x, y)
-    return _best(d, others)
-
 
 # ----------------------------------------------------------------------------------------------
 # Drawing
 
 
-def _norm(d: _Data, log: bool | None):
-    ok = d.category == _CAT_OK
+def _norm(d: Results, log: bool | None):
+    ok = d.category == CAT_OK
     if not ok.any():
         return None
     finite = d.values[ok]
@@ -278,34 +70,34 @@ def _norm(d: _Data, log: bool | None):
     return mcolors.Normalize(vmin=lo, vmax=hi)
 
 
-def _best_note(d: _Data, pm: PanelMin, shown: list[int], cat: np.ndarray) -> str:
+def _best_note(d: Results, pm: PanelMin, shown: list[int], cat: np.ndarray) -> str:
     """``"min 11.5 at period 0.33 s, lag 0.9 π rad"`` over the axes ``shown``; ``cat`` holds
     the categories of the panel's cells, to say why a panel has no best cell."""
     word = "min" if d.lower_is_better else "max"
     if pm.value is None:
-        if (cat == _CAT_PENDING).all():
+        if (cat == CAT_PENDING).all():
             return "not computed yet"
         return f"no valid {d.metric} (all failed or not finite)"
     at = ", ".join(f"{d.axes[i].short} {d.axes[i].fmt(pm.index[i])}" for i in shown)
     return f"{word} {pm.value:.3g} at {at}"
 
 
-def _legend_handles(d: _Data, present: set[int], style: str, star: bool) -> list:
+def _legend_handles(d: Results, present: set[int], style: str, star: bool) -> list:
     """Legend entries for the categories present. ``style``: "cells" or "markers"."""
     h = []
     fail = f"failed ({FAILED_METRIC} = 1)"
     nonfin = f"{d.metric} not finite (e.g. no forward progress)"
     pend = "not computed yet"
     if style == "cells":
-        if _CAT_FAILED in present:
+        if CAT_FAILED in present:
             h.append(Patch(facecolor=FAILED_COLOR, edgecolor="none", label=fail))
-        if _CAT_NONFINITE in present:
+        if CAT_NONFINITE in present:
             h.append(Patch(facecolor=NONFINITE_COLOR, edgecolor="none", label=nonfin))
-        if _CAT_PENDING in present:
+        if CAT_PENDING in present:
             h.append(Patch(facecolor="white", edgecolor=PENDING_HATCH_COLOR,
                            hatch=PENDING_HATCH, label=pend))
     else:
-        for cat, label in ((_CAT_FAILED, fail), (_CAT_NONFINITE, nonfin), (_CAT_PENDING, pend)):
+        for cat, label in ((CAT_FAILED, fail), (CAT_NONFINITE, nonfin), (CAT_PENDING, pend)):
             if cat in present:
                 h.append(Line2D([], [], ls="none", **_MARKERS[cat], label=label))
     word = "minimum" if d.lower_is_better else "maximum"
@@ -316,25 +108,25 @@ def _legend_handles(d: _Data, present: set[int], style: str, star: bool) -> list
 
 
 _MARKERS = {
-    _CAT_FAILED: dict(marker="X", ms=8, mfc=FAILED_COLOR, mec=FAILED_COLOR),
-    _CAT_NONFINITE: dict(marker="v", ms=7, mfc=NONFINITE_COLOR, mec="#555555"),
-    _CAT_PENDING: dict(marker="o", ms=7, mfc="white", mec=PENDING_HATCH_COLOR),
+    CAT_FAILED: dict(marker="X", ms=8, mfc=FAILED_COLOR, mec=FAILED_COLOR),
+    CAT_NONFINITE: dict(marker="v", ms=7, mfc=NONFINITE_COLOR, mec="#555555"),
+    CAT_PENDING: dict(marker="o", ms=7, mfc="white", mec=PENDING_HATCH_COLOR),
 }
 
 
-def _title(d: _Data, title: str | None) -> str:
+def _title(d: Results, title: str | None) -> str:
     if title is not None:
         return title
     a = d.attrs
     name = a.get("name", os.path.basename(d.path))
     t = f"{name}: {d.metric} ({a.get('robot')}, {a.get('gait')})"
-    n_done, size = int(d.category.size - (d.category == _CAT_PENDING).sum()), d.category.size
+    n_done, size = int(d.category.size - (d.category == CAT_PENDING).sum()), d.category.size
     if n_done < size:
         t += f" \u2014 partial: {n_done}/{size} rollouts done"
     return t
 
 
-def _metric_label(d: _Data) -> str:
+def _metric_label(d: Results) -> str:
     return f"{d.metric} [{d.metric_unit}]" if d.metric_unit else d.metric
 
 
@@ -347,9 +139,9 @@ def make_figure(path, metric: str = "cot", x: str | None = None, y: str | None =
     ``"panel-min"`` at the cell centre in display units (coordinate / display_scale; choice
     axes at positions 0, 1, ...).
     """
-    d = _load(path, metric)
-    xi, yi, others = _choose_axes(d, x, y)
-    minima = _best(d, others)
+    d = load_results(path, metric)
+    xi, yi, others = choose_axes(d, x, y)
+    minima = best_cells(d, others)
     if len(minima) > MAX_PANELS and yi is not None:
         raise UserError(f"{d.path}: {len(minima)} panels (axes "
                         f"{', '.join(d.axes[i].name for i in others)}); at most {MAX_PANELS}: "
@@ -363,7 +155,7 @@ def make_figure(path, metric: str = "cot", x: str | None = None, y: str | None =
     return fig, minima
 
 
-def _heatmap_figure(d: _Data, xi: int, yi: int, others: list[int], minima: list[PanelMin],
+def _heatmap_figure(d: Results, xi: int, yi: int, others: list[int], minima: list[PanelMin],
                     norm) -> Figure:
     ax_x, ax_y = d.axes[xi], d.axes[yi]
     n = len(minima)
@@ -378,9 +170,9 @@ def _heatmap_figure(d: _Data, xi: int, yi: int, others: list[int], minima: list[
     cat = np.transpose(d.category, perm)[..., ax_y.order, :][..., ax_x.order]
     inv_x, inv_y = np.argsort(ax_x.order), np.argsort(ax_y.order)
     cat_cmap = mcolors.ListedColormap([FAILED_COLOR, NONFINITE_COLOR])
-    cat_norm = mcolors.Normalize(vmin=_CAT_FAILED - 0.5, vmax=_CAT_NONFINITE + 0.5)
+    cat_norm = mcolors.Normalize(vmin=CAT_FAILED - 0.5, vmax=CAT_NONFINITE + 0.5)
     mesh = None
-    for k, (pm, (coords, combo)) in enumerate(zip(minima, _panels(d, others))):
+    for k, (pm, (coords, combo)) in enumerate(zip(minima, panels_of(d, others))):
         ax = axs[k // ncols][k % ncols]
         v, c = vals[combo], cat[combo]
         ax.patch.set_facecolor("white")
@@ -388,9 +180,9 @@ def _heatmap_figure(d: _Data, xi: int, yi: int, others: list[int], minima: list[
         if hasattr(ax.patch, "set_hatchcolor"):  # matplotlib >= 3.10; else rc hatch.color
             ax.patch.set_hatchcolor(PENDING_HATCH_COLOR)
         if norm is not None:
-            mesh = ax.pcolormesh(ax_x.edges, ax_y.edges, np.ma.masked_where(c != _CAT_OK, v),
+            mesh = ax.pcolormesh(ax_x.edges, ax_y.edges, np.ma.masked_where(c != CAT_OK, v),
                                  cmap=CMAP, norm=norm, shading="flat", rasterized=True)
-        bad = np.ma.masked_where((c != _CAT_FAILED) & (c != _CAT_NONFINITE), c)
+        bad = np.ma.masked_where((c != CAT_FAILED) & (c != CAT_NONFINITE), c)
         if bad.count():
             ax.pcolormesh(ax_x.edges, ax_y.edges, bad, cmap=cat_cmap, norm=cat_norm,
                           shading="flat", rasterized=True)
@@ -433,14 +225,14 @@ def _log_ticks(axis) -> None:
     axis.set_minor_formatter(mticker.NullFormatter())
 
 
-def _fmt_coord(d: _Data, name: str, val) -> str:
+def _fmt_coord(d: Results, name: str, val) -> str:
     a = next(v for v in d.axes if v.name == name)
     if a.is_choice:
         return str(val)
     return f"{float(val) / a.scale:.3g} {a.unit}".rstrip()
 
 
-def _line_figure(d: _Data, xi: int, others: list[int], minima: list[PanelMin], norm) -> Figure:
+def _line_figure(d: Results, xi: int, others: list[int], minima: list[PanelMin], norm) -> Figure:
     """Metric against one axis: lines (bars for a choice axis), one series per combination of
     the other axes; rollouts without a value are marked in a strip below, one row per series."""
     ax_x = d.axes[xi]
@@ -450,9 +242,9 @@ def _line_figure(d: _Data, xi: int, others: list[int], minima: list[PanelMin], n
     pos = ax_x.positions
     vals = np.transpose(d.values, perm)[..., order]
     cat = np.transpose(d.category, perm)[..., order]
-    panels = _panels(d, others)
+    panels = panels_of(d, others)
     nser = len(panels)
-    marked = bool((cat != _CAT_OK).any())
+    marked = bool((cat != CAT_OK).any())
 
     fig = Figure(figsize=(8.0, 5.2 + (0.25 * nser if marked else 0.0)), layout="constrained")
     FigureCanvasAgg(fig)
@@ -470,7 +262,7 @@ def _line_figure(d: _Data, xi: int, others: list[int], minima: list[PanelMin], n
         names.append(", ".join(_fmt_coord(d, name, val) for name, val in coords.items()))
         notes.append((f"{label}: " if coords else "") + _best_note(d, pm, [xi], c))
         color = f"C{s % 10}"
-        good = np.where(c == _CAT_OK, v, np.nan)
+        good = np.where(c == CAT_OK, v, np.nan)
         if ax_x.is_choice:
             xs = pos + (s - (nser - 1) / 2) * width
             ax.bar(xs, np.nan_to_num(good, nan=0.0), width=width * 0.95, color=color,
@@ -514,7 +306,7 @@ def plot_heatmaps(path, out_png, metric: str = "cot", x: str | None = None,
     """Draw ``metric`` of the results file ``path`` and save it as a PNG.
 
     Args:
-      path: results file written by :mod:`gaitjax.sweep.store`.
+      path: results file written by :mod:`gaitjax.store.sweep`.
       out_png: output file (its directory must exist).
       metric: metric dataset to draw.
       x, y: axes spanning each heat map (dotted name or unique leaf, e.g. ``"period"``).
@@ -549,17 +341,13 @@ def save_png(fig: Figure, out_png) -> str:
 # ----------------------------------------------------------------------------------------------
 # Samples of an optimisation (gaitjax optimize), alone or over a heat map of the same axes
 
-def _free_display(path_or_data):
-    """(scale, unit) per free parameter of an optimisation file, from the registry."""
+def _free_display(d):
+    """(scale, unit) per free parameter of an optimisation (OptimizationData), from the
+    registry."""
     from gaitjax.registry import REGISTRY
 
-    d = path_or_data
-    import h5py
-
-    with h5py.File(d.path, "r") as f:
-        robot, gait = str(f.attrs["robot"]), str(f.attrs["gait"])
     try:
-        ps = REGISTRY.param_set(robot, gait)
+        ps = REGISTRY.param_set(d.attrs["robot"], d.attrs["gait"])
         out = []
         for name, unit in zip(d.free, d.units):
             disp = ps[name].display if name in ps else None
@@ -575,7 +363,7 @@ def make_samples_figure(path, heatmap=None, x: str | None = None, y: str | None 
     (white diamond), failed samples as red crosses; over the heat map of the sweep ``heatmap``
     (same metric, one panel per outer point) when given, like the Minitaur seed's sampled CoT.
     """
-    from gaitjax.optimize import load_optimization, match_point
+    from gaitjax.store.optimization import load_optimization, match_point
 
     d = load_optimization(os.fspath(path))
     if not d.free:
@@ -589,15 +377,15 @@ def make_samples_figure(path, heatmap=None, x: str | None = None, y: str | None 
     gen_norm = None
     if heatmap is not None:
         fig, minima = make_figure(heatmap, metric=d.metric, x=xn, y=yn, log=log)
-        gd = _load(os.fspath(heatmap), d.metric)
-        gx, gy, others = _choose_axes(gd, xn, yn)
+        gd = load_results(os.fspath(heatmap), d.metric)
+        gx, gy, others = choose_axes(gd, xn, yn)
         if gd.axes[gx].name != xn or (yn is not None and gd.axes[gy].name != yn):
             raise UserError(f"{heatmap}: its axes do not include the free parameters "
                             f"{', '.join(n for n in (xn, yn) if n)} of {path}")
         sx = gd.axes[gx].scale
         sy = gd.axes[gy].scale if gy is not None else 1.0
         panels = [(fig.axes[k], match_point(d, coords)) for k, (coords, _) in
-                  enumerate(_panels(gd, others))]
+                  enumerate(panels_of(gd, others))]
     else:
         n = len(d.labels)
         ncols = min(n, 4)

@@ -22,17 +22,16 @@ projected back into [0, 1] after every step.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import sys
 import time
 from dataclasses import dataclass
 
-import h5py
 import numpy as np
 
 from gaitjax.errors import UserError
+from gaitjax.store.refine import write_refine
 from gaitjax.sweep.spec import Spec
 
 
@@ -183,7 +182,8 @@ def run_refine(spec: Spec, out: str, *, start: str | None = None, steps: int = 2
                lr: float = 0.02, seeds: int = 8, optimizer: str = "adam",
                verbose: bool = False) -> list[RefineResult]:
     """Refine every outer point of an optimisation spec; write ``out`` (HDF5)."""
-    from gaitjax.optimize import load_optimization, match_point, outer_points
+    from gaitjax.optimize.run import outer_points
+    from gaitjax.store.optimization import load_optimization, match_point
     from gaitjax.rollout import get_evaluator
     from gaitjax.versions import versions
 
@@ -220,24 +220,9 @@ def run_refine(spec: Spec, out: str, *, start: str | None = None, steps: int = 2
                          seed=spec.seed, label=label, verbose=verbose, optimizer=optimizer)
         results.append(r)
     wall = time.perf_counter() - t0
-    try:
-        with h5py.File(out, "w") as f:
-            f.attrs["gaitjax_kind"] = "refine"
-            f.attrs["spec"] = spec.text
-            f.attrs["free"] = json.dumps(names)
-            f.attrs["metric"] = spec.optimize.metric
-            f.attrs["optimizer"], f.attrs["lr"], f.attrs["steps"] = optimizer, lr, steps
-            f.attrs["seeds"], f.attrs["start"] = seeds, start or "spec init"
-            f.attrs["versions"] = json.dumps(versions(), sort_keys=True)
-            f.attrs["wall_s"] = wall
-            for p, r in enumerate(results):
-                g = f.create_group(f"point_{p:03d}")
-                g.attrs["label"] = r.label
-                for k in ("x", "cost", "cost_std", "grad_mean", "grad_std", "n_finite", "lr",
-                          "fd_grad", "fd_h", "taken"):
-                    g.create_dataset(k, data=getattr(r, k))
-    except OSError as e:
-        raise UserError(f"{out}: cannot write ({' '.join(str(e).split())[:120]})") from None
+    write_refine(out, {"spec": spec.text, "metric": spec.optimize.metric, "optimizer": optimizer,
+                       "lr": lr, "steps": steps, "seeds": seeds, "start": start or "spec init",
+                       "versions": versions(), "wall_s": wall}, names, results)
     return results
 
 

@@ -36,3 +36,21 @@ def batch_params(rows):
     r = get_robot("minitaur")
     defaults = param_set(r, get_gait("ellipse", r)).defaults()
     return {n: np.array([row.get(n, defaults[n]) for row in rows], dtype=np.float32) for n in names}
+
+
+def assert_every_group_opens(path):
+    """Every group of the file ``path`` (the root included) opens with plain
+    ``xarray.open_dataset(path, group=..., engine="h5netcdf")``: every variable on named netCDF
+    dimensions (dimension scales), none on the phony dimensions h5netcdf makes up otherwise.
+    Returns the groups' names."""
+    import h5py
+    import xarray as xr
+
+    groups = ["/"]
+    with h5py.File(path, "r") as f:
+        f.visit(lambda n: groups.append(n) if isinstance(f[n], h5py.Group) else None)
+    for g in groups:
+        with xr.open_dataset(path, group=None if g == "/" else g, engine="h5netcdf") as ds:
+            phony = [d for d in ds.dims if str(d).startswith("phony_dim")]
+            assert not phony, f"{path}: group {g} has variables without dimension scales"
+    return groups

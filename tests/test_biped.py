@@ -10,6 +10,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from conftest import assert_every_group_opens
 from gaitjax.gaits import modules as L
 from gaitjax.gaits.selector import FALL, MLIP, MPG, STATIC, sbg_params, select
 from gaitjax.gaits.transition import cubic, spline3
@@ -267,6 +268,7 @@ def test_study_file_opens_with_xarray(biped, tmp_path):
             study.write_group(h5, "table1", res, labels, summary, label_names=("gait", "terrain"))
             study.write_traces(h5, 0.01 * np.arange(1, T + 1), out, tr, qpos=study.qpos_names(biped.mj_model),
                                joints=biped.actuator_joints, thresholds={"alpha_min": -0.012})
+    assert {"table1", "table1/params", "traces"} <= set(assert_every_group_opens(path))
     with xr.open_dataset(path, group="table1", engine="h5netcdf") as t1:
         assert dict(t1.sizes) == {"row": n} and t1["walk_speed"].dims == ("row",)
         assert {"label", "gait", "terrain", "trial"} <= set(t1.coords)

@@ -10,7 +10,7 @@ import h5py
 import numpy as np
 import pytest
 
-from conftest import DURATION, SETTLE
+from conftest import DURATION, SETTLE, assert_every_group_opens
 from gaitjax.cli import main
 from gaitjax.errors import UserError
 from gaitjax.registry import REGISTRY
@@ -134,6 +134,19 @@ def test_archive_keeps_every_sample_with_its_metrics(optimised):
     h = d.history
     assert len(h["evals"]) == 3 and np.all(np.diff(h["best_so_far"]) <= 0)
     assert h["evals"][-1] == 18
+
+
+def test_the_optimisation_file_is_netcdf_in_every_group(optimised):
+    import xarray as xr
+
+    _, out = optimised
+    groups = assert_every_group_opens(out)
+    assert {"archive", "archive/metrics", "history", "best", "points"} <= set(groups)
+    with xr.open_dataset(out, group="archive", engine="h5netcdf") as a:
+        assert a["x"].dims == ("row", "free")
+        assert list(a["free"].values) == ["ellipse.period", "ellipse.lag"]
+    with xr.open_dataset(out, group="best", engine="h5netcdf") as b:
+        assert b["x"].dims == ("point", "free") and b.sizes["point"] == 1
 
 
 def test_resume_replays_the_stored_generations_bit_identically(optimised, tmp_path, capsys):
@@ -309,6 +322,7 @@ def test_gradient_refinement_is_consistent_with_the_rollout(optimised, evaluator
         assert np.all(np.isfinite(g["fd_grad"][:])) and np.all(g["grad_std"][0] >= 0)
     with h5py.File(out) as f:
         np.testing.assert_allclose(x[0], f["best/x"][0])  # started at the optimisation's best
+    assert "point_000" in assert_every_group_opens(tmp_path / "r.h5")
     lo, hi = np.array([0.25, 0.5 * np.pi]), np.array([0.6, 1.5 * np.pi])
     assert np.all(x >= lo - 1e-9) and np.all(x <= hi + 1e-9)
     if taken[0]:  # Adam's first step moves each coordinate against the sign of its gradient

@@ -11,7 +11,7 @@ from gaitjax.errors import UserError
 from gaitjax.params import MetricSpec, ParamSet, ParamSpec
 from gaitjax.plot import make_figure, panel_minima, plot_heatmaps
 from gaitjax.sweep.spec import parse_spec
-from gaitjax.sweep.store import open_store
+from gaitjax.store.sweep import open_store
 
 PARAMS = ParamSet((
     ParamSpec("ellipse.symmetry", "symmetric", doc="left/right leg pairing",

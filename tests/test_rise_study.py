@@ -7,6 +7,7 @@ import h5py
 import numpy as np
 import pytest
 
+from conftest import assert_every_group_opens
 from gaitjax.studies import rise as study
 from gaitjax.studies.climbing import FORCE_BIN, N_FORCE, N_PHASE, force_edges, profile_stats
 
@@ -33,7 +34,7 @@ def _extras_from_samples(samples):
 def test_study_summaries_are_strict_json():
     """A summary with a metric of no finite trial is written as null, not NaN (strict readers
     reject NaN), and numpy scalars come out as plain numbers."""
-    from gaitjax.netcdf import strict_json
+    from gaitjax.store.netcdf import strict_json
 
     text = strict_json({75.0: {"cot": float("nan"), "speed": np.float32(0.5),
                                "runs": [np.int64(3), float("inf")], "ok": np.bool_(True)}})
@@ -125,6 +126,7 @@ def test_summary_h5_and_plot(tmp_path):
         assert json.loads(f["wall_90deg"].attrs["summary"])["feedback"]["trials"] == 4
         assert f["phase_edges"].shape == (N_PHASE + 1,)
     _check_opens_with_xarray(h5, res)
+    assert_every_group_opens(h5)
     png = tmp_path / "rise.png"
     study.plot(str(png), res)
     assert png.stat().st_size > 10_000

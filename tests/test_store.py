@@ -1,4 +1,4 @@
-"""The HDF5 results store (gaitjax.sweep.store): layout, resume, refusal, crash safety."""
+"""The HDF5 results store (gaitjax.store.sweep): layout, resume, refusal, crash safety."""
 
 import math
 import os
@@ -17,7 +17,7 @@ from hypothesis import given, settings, strategies as st
 from gaitjax.errors import UserError
 from gaitjax.params import MetricSpec, ParamSet, ParamSpec
 from gaitjax.sweep.spec import parse_spec
-from gaitjax.sweep.store import open_store, range_slabs, read_results
+from gaitjax.store.sweep import open_store, range_slabs, read_results
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -360,7 +360,7 @@ CHILD = textwrap.dedent("""
     import numpy as np
     sys.path[:0] = [{repo!r}, {tests!r}]
     from test_store import METRICS, VERSIONS, results, spec
-    from gaitjax.sweep.store import open_store
+    from gaitjax.store.sweep import open_store
     st = open_store({path!r}, spec(), METRICS, VERSIONS)
     st.write(np.arange(0, 9), results(np.arange(0, 9)))
     st.write(np.arange(9, 17), results(np.arange(9, 17)))

@@ -436,7 +436,7 @@ def test_finished_file_is_left_alone(spec_file, reference, capsys, monkeypatch):
 def test_disk_too_small_is_refused_before_any_compute(spec_file, tmp_path, capsys, monkeypatch):
     import shutil
 
-    from gaitjax.sweep import store as store_mod
+    from gaitjax.store import sweep as store_mod
 
     real = shutil.disk_usage
 

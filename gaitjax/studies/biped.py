@@ -147,7 +147,7 @@ def summarise(res, labels, keys):
 
 
 def write_group(h5, name, res, labels, summary, label_names=None, attrs=None):
-    """Write one experiment's rows to group ``name`` of an open h5py file (replacing what it held),
+    """Write one experiment's rows to group ``name`` of an open file (``netcdf.open_file``) (replacing what it held),
     as netCDF-4: every dataset over the dimension ``row`` (one rollout each), with the rows'
     condition (``label``, ``"/".join`` of the label tuple, and one coordinate per ``label_names``
     entry) and ``trial`` (the trial's index within its condition) as coordinates, metric units and
@@ -156,7 +156,7 @@ def write_group(h5, name, res, labels, summary, label_names=None, attrs=None):
 
     from gaitjax.registry import REGISTRY
     from gaitjax.studies.biped_rollout import BipedEvaluator
-    from gaitjax import netcdf
+    from gaitjax.store import netcdf
 
     g = h5.require_group(name)
     for k in list(g):
@@ -241,7 +241,7 @@ def write_traces(h5, t, out, tr, qpos=None, joints=None, thresholds=None, attrs=
     given, ``xy``, ``xyz``, ``sole`` R/L, ``selector_input`` z/H); the walks' metrics per course
     and the selector's ``thresholds`` in attributes."""
     from gaitjax.gaits.modules import NAMES
-    from gaitjax import netcdf
+    from gaitjax.store import netcdf
 
     g = h5.require_group("traces")
     for k in list(g):
@@ -400,14 +400,14 @@ def main(argv=None) -> int:
 def _run(a) -> None:
     import json
 
-    import h5py
+    from gaitjax.store import netcdf
 
     only = set(a.only or ("table1", "courses", "traces"))
     keys1 = ["walk_speed", "walk_time", "e_step", "e_sup_sag", "e_sup_lat", "e_sup", "efficiency"]
     run_attrs = {"duration": a.duration, "trials": a.trials, "seed": a.seed}
     s1 = s3 = None
     try:
-        h5 = h5py.File(a.out, "a")
+        h5 = netcdf.open_file(a.out, "a")
     except OSError as e:
         raise UserError(f"{a.out}: cannot open for writing ({' '.join(str(e).split())})") from None
     with h5:

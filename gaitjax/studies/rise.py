@@ -36,7 +36,7 @@ import time
 
 import numpy as np
 
-from gaitjax import netcdf
+from gaitjax.store import netcdf
 from gaitjax.errors import UserError
 
 #: friction and grip strength (load limit, N) ranges of the randomised trials
@@ -173,8 +173,6 @@ def write_h5(path: str, results) -> None:
     ``conditions`` (``trial``), and per wall and controller ``wall_<w>deg/<controller>/``
     ``profile`` (``leg`` 1-6, ``phase`` bin centres in turns, ``force`` bin centres in N for
     ``hist``), ``metrics`` and ``params`` (``trial``), ``trials`` (``trial``, ``leg``)."""
-    import h5py
-
     from gaitjax.registry import REGISTRY
     from gaitjax.rollout import metrics_for
     from gaitjax.studies.climbing import FORCE_BIN, FORCE_RANGE, N_PHASE, force_edges
@@ -190,7 +188,7 @@ def write_h5(path: str, results) -> None:
     def trial_scale(g, n):
         return netcdf.scale(g, "trial", np.arange(n, dtype=np.int64), long_name=_TRIAL_DOC)
 
-    with h5py.File(path, "w") as f:
+    with netcdf.open_file(path, "w") as f:
         f.attrs["description"] = ("RiSE feedforward pentapod vs feedback behaviour: traction force profiles by "
                                   "leg phase (Figs. 8-9), climb progress and falls, randomised trials")
         f.attrs["settings"] = json.dumps(results["settings"])
@@ -338,9 +336,9 @@ def main(argv=None) -> int:
         print(f"gaitjax: need --trials >= 1 and 0 < --settle < --duration, got {a.trials}, {a.settle:g}, "
               f"{a.duration:g}", file=sys.stderr)
         return 2
-    from gaitjax.cli import _enable_compile_cache
+    from gaitjax.cache import enable_compile_cache
 
-    _enable_compile_cache()  # as the gaitjax command does: GAITJAX_CACHE, default ~/.cache/gaitjax
+    enable_compile_cache()  # as the gaitjax command does: GAITJAX_CACHE, default ~/.cache/gaitjax
     try:
         res = run(trials=a.trials, duration=a.duration, settle=a.settle, seed=a.seed, walls_deg=walls,
                   rate=a.rate, k_c=a.k_c, law=a.law, k_p=a.k_p, log=lambda s: print(s, file=sys.stderr, flush=True))

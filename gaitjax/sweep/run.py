@@ -47,11 +47,11 @@ from gaitjax.errors import UserError
 from gaitjax.signals import StopFlag
 from gaitjax.metrics import METRICS
 from gaitjax.sweep import memory
-from gaitjax.sweep import store as store_mod
+from gaitjax.store import sweep as store_mod
 from gaitjax.sweep.grid import grid_params
 from gaitjax.sweep.shard import Placement, placement as make_placement
 from gaitjax.sweep.spec import Spec
-from gaitjax.sweep.store import open_store
+from gaitjax.store.sweep import open_store
 
 #: largest chunk per device, by backend (see gaitjax.sweep.memory.CAP_PER_DEVICE)
 DEFAULT_CHUNK = memory.CAP_PER_DEVICE
@@ -262,7 +262,7 @@ def run_sweep(spec: Spec, out: str, *, chunk: int | None = None, overwrite: bool
                 _say(f"chunk of {size} rollouts out of memory ({reason}); split: "
                      f"retrying in chunks of {new_b * n_dev}")
 
-        store_mod._between_flushes = lambda: hooks.at("torn")
+        store_mod.between_flushes = lambda: hooks.at("torn")
         try:
             with StopFlag() as flag:
                 for c in runner.chunks(rows, b, missing, on_start=start, on_split=split):
@@ -301,7 +301,7 @@ def run_sweep(spec: Spec, out: str, *, chunk: int | None = None, overwrite: bool
         except KeyboardInterrupt:
             interrupted = True
         finally:
-            store_mod._between_flushes = None
+            store_mod.between_flushes = None
             if bar is not None:
                 bar.close()
         elapsed = time.perf_counter() - t0

@@ -76,7 +76,7 @@ DISK_MARGIN = 1 << 20
 
 #: Test hook: called inside :meth:`SweepStore.write` after the metrics are flushed and before the
 #: rollouts are marked done (``gaitjax.sweep.run`` sets it from ``GAITJAX_TEST_KILL``).
-_between_flushes = None
+between_flushes = None
 
 
 class _InUse(UserError):
@@ -533,8 +533,8 @@ class SweepStore:
                 for index, shp, off, n in plan:
                     d[index] = a[off:off + n].reshape(shp)
             self._f.flush()  # metrics reach the file before they are marked done
-            if _between_flushes is not None:
-                _between_flushes()
+            if between_flushes is not None:
+                between_flushes()
             d = self._f[DONE]
             for index, shp, _, _ in plan:
                 d[index] = np.ones(shp, dtype=np.int8)

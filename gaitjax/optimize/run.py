@@ -1,4 +1,4 @@
-"""``gaitjax optimize``: tune a spec's free parameters with CMA-ES or Nelder-Mead.
+"""``gaitjax optimize``, the run: tune a spec's free parameters with CMA-ES or Nelder-Mead.
 
 An optimisation spec is a sweep spec with ``[[free]]`` parameters (box-bounded) and an
 ``[optimize]`` table (see :mod:`gaitjax.sweep.spec`). Its ``[[axes]]``, if any, form an outer
@@ -18,17 +18,9 @@ Everything evaluated is kept, as the Minitaur seed uses every CMA-ES sample to m
 parameter space: the archive has every sample's parameters, cost, generation, restart, outer
 point and all its metrics (``fell``, ``distance``, ``speed``, ...).
 
-The results file (HDF5, ``gaitjax_kind = "optimize"``):
-
-- ``archive/``: ``x`` (N, n) free-parameter values in their units, ``cost`` (N,), ``generation``,
-  ``restart``, ``point`` (N,), ``done`` (N,) int8 and ``metrics/<name>`` (N,); N is preallocated
-  (``capacity`` attribute) and rows are written in evaluation order;
-- ``history/``: one row per generation: ``point``, ``restart``, ``generation``, ``evals``,
-  ``best``, ``median``, ``best_so_far``, ``sigma``, ``mean`` (G, n), ``done``;
-- ``best/``: per outer point ``x`` (P, n), ``cost``, ``evals``, ``stop`` (JSON), ``done`` and
-  ``metrics/<name>``: the best gait of each optimisation;
-- ``points/<param>``: the outer grid's values (P,), and attributes: the spec text and its
-  content hash, versions, free parameter names, units and bounds, method, metric.
+The results file (netCDF-4, ``gaitjax_kind = "optimize"``) is laid out, written and read by
+:mod:`gaitjax.store.optimization`: every sample with its metrics, one row per generation, the
+best of each outer point.
 
 Like a sweep, the file is written as the optimisation goes (each generation's rows flushed, then
 marked done) and is never left unreadable by a killed process: storage is preallocated, so
@@ -40,34 +32,17 @@ against the stored ones) until it reaches the first generation not stored.
 
 from __future__ import annotations
 
-import json
 import math
-import os
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
-import h5py
 import numpy as np
 
 from gaitjax.errors import UserError
+from gaitjax.store import optimization as store
+from gaitjax.store.optimization import PointResult
 from gaitjax.sweep.spec import Spec
-
-KIND = "optimize"
-
-
-@dataclass
-class PointResult:
-    """The outcome of one optimisation (one outer grid point)."""
-
-    index: int
-    label: str
-    x: np.ndarray
-    cost: float
-    evals: int
-    generations: int
-    stop: tuple[str, ...]
-    metrics: dict = field(default_factory=dict)
 
 
 @dataclass
@@ -184,135 +159,6 @@ def _capacity(spec: Spec, n: int) -> tuple[int, int]:
 
 
 # ---------------------------------------------------------------------------------------------
-# the results file
-# ---------------------------------------------------------------------------------------------
-def _metrics(spec: Spec):
-    """What each rollout of the spec's robot returns (a robot's own rollout may add metrics)."""
-    from gaitjax.rollout import metrics_for
-
-    return metrics_for(spec.robot)
-
-
-def _create(path: str, spec: Spec, cap: int, versions: dict) -> None:
-    parent = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(parent):
-        what = "is not a directory" if os.path.exists(parent) else "does not exist"
-        raise UserError(f"{path}: directory {parent} {what}")
-    if not os.access(parent, os.W_OK):
-        raise UserError(f"{path}: directory {parent} is not writable")
-    pts = outer_points(spec)
-    P, n = len(pts), len(spec.free)
-    N = cap * P
-    tmp = os.path.join(parent, f".{os.path.basename(path)}.tmp-{os.getpid()}")
-    try:
-        with h5py.File(tmp, "w", track_order=True) as f:
-            a = f.attrs
-            a["gaitjax_kind"] = KIND
-            a["spec"] = spec.text
-            a["spec_name"] = spec.name
-            a["spec_hash"] = spec.content_hash()
-            a["spec_content"] = spec.content_json()
-            a["versions"] = json.dumps(versions, sort_keys=True)
-            a["robot"], a["gait"] = spec.robot, spec.gait
-            a["method"], a["metric"] = spec.optimize.method, spec.optimize.metric
-            a["free"] = json.dumps(list(spec.free_names))
-            a["free_units"] = json.dumps([f.spec.unit for f in spec.free])
-            a["free_low"] = np.array([f.low for f in spec.free])
-            a["free_high"] = np.array([f.high for f in spec.free])
-            a["capacity"] = np.int64(cap)
-            a["seed"] = np.int64(spec.seed)
-            a["instances"] = np.int64(spec.optimize.instances)
-            a["complete"] = np.int8(0)
-            a["created"] = time.strftime("%Y-%m-%dT%H:%M:%S%z")
-            pg = f.create_group("points")
-            pg.create_dataset("label", data=np.array([lab for lab, _ in pts], dtype=h5py.string_dtype()))
-            for ax in spec.axes:
-                d = pg.create_dataset(ax.param, data=np.array([v[ax.param] for _, v in pts]))
-                d.attrs["units"] = ax.spec.unit
-                if ax.labels is not None:
-                    d.attrs["labels"] = json.dumps(list(ax.labels))
-            ag = f.create_group("archive")
-            ag.create_dataset("x", shape=(N, n), dtype="f8", fillvalue=np.nan)
-            ag.create_dataset("cost", shape=(N,), dtype="f8", fillvalue=np.inf)
-            for k in ("generation", "restart", "point", "instance"):
-                ag.create_dataset(k, shape=(N,), dtype="i4", fillvalue=-1)
-            ag.create_dataset("done", shape=(N,), dtype="i1", fillvalue=0)
-            am = ag.create_group("metrics")
-            for m in _metrics(spec):
-                fill = 0 if m.kind == "bool" else np.nan
-                am.create_dataset(m.name, shape=(N,), dtype="i1" if m.kind == "bool" else "f8",
-                                  fillvalue=fill).attrs["units"] = m.unit
-            hg = f.create_group("history")
-            for k in ("point", "instance", "restart", "generation", "evals", "popsize"):
-                hg.create_dataset(k, shape=(N,), dtype="i8", fillvalue=-1)
-            for k in ("best", "median", "best_so_far", "sigma"):
-                hg.create_dataset(k, shape=(N,), dtype="f8", fillvalue=np.nan)
-            hg.create_dataset("mean", shape=(N, n), dtype="f8", fillvalue=np.nan)
-            hg.create_dataset("done", shape=(N,), dtype="i1", fillvalue=0)
-            bg = f.create_group("best")
-            bg.create_dataset("x", shape=(P, n), dtype="f8", fillvalue=np.nan)
-            bg.create_dataset("cost", shape=(P,), dtype="f8", fillvalue=np.inf)
-            bg.create_dataset("evals", shape=(P,), dtype="i8", fillvalue=0)
-            bg.create_dataset("generations", shape=(P,), dtype="i8", fillvalue=0)
-            bg.create_dataset("stop", shape=(P,), dtype=h5py.string_dtype(), fillvalue="")
-            bg.create_dataset("done", shape=(P,), dtype="i1", fillvalue=0)
-            bm = bg.create_group("metrics")
-            for m in _metrics(spec):
-                bm.create_dataset(m.name, shape=(P,), dtype="i1" if m.kind == "bool" else "f8",
-                                  fillvalue=0 if m.kind == "bool" else np.nan)
-        os.replace(tmp, path)
-    except OSError as e:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise UserError(f"{path}: cannot create results file ({' '.join(str(e).split())})") from None
-
-
-def _open(path: str, spec: Spec, cap: int, versions: dict, overwrite: bool) -> h5py.File:
-    """Open (creating if needed) the results file for writing; refuse another spec's file."""
-    if os.path.isdir(path):
-        raise UserError(f"{path}: is a directory")
-    if os.path.exists(path) and not overwrite:
-        try:
-            f = h5py.File(path, "r")
-        except OSError as e:
-            raise UserError(f"{path}: not a readable HDF5 file ({' '.join(str(e).split())[:120]});"
-                            " it was left untouched (--overwrite replaces it)") from None
-        with f:
-            kind = f.attrs.get("gaitjax_kind")
-            if kind != KIND:
-                raise UserError(f"{path}: is not a gaitjax optimisation file; it was left untouched"
-                                " (--overwrite replaces it)")
-            if f.attrs.get("spec_hash") != spec.content_hash():
-                from gaitjax.sweep.spec import diff_specs
-
-                try:
-                    keys = diff_specs(json.loads(f.attrs["spec_content"]), spec.content())
-                except Exception:  # noqa: BLE001
-                    keys = []
-                raise UserError(f"{path}: was written by a different spec"
-                                f"{' (differs in ' + ', '.join(keys) + ')' if keys else ''};"
-                                " use --overwrite to replace it or another -o")
-            if int(f.attrs.get("capacity", -1)) != cap:
-                raise UserError(f"{path}: layout differs from this version's; use --overwrite")
-    elif os.path.exists(path) and overwrite:
-        os.remove(path)
-    if not os.path.exists(path):
-        _create(path, spec, cap, versions)
-    try:
-        return h5py.File(path, "r+")
-    except OSError as e:
-        raise UserError(f"{path}: cannot open for writing ({' '.join(str(e).split())[:120]})") from None
-
-
-def is_optimization_file(path: str) -> bool:
-    try:
-        with h5py.File(path, "r") as f:
-            return f.attrs.get("gaitjax_kind") == KIND
-    except OSError:
-        return False
-
-
-# ---------------------------------------------------------------------------------------------
 # running
 # ---------------------------------------------------------------------------------------------
 def run_optimize(spec: Spec, out: str, *, overwrite: bool = False, progress: bool = True,
@@ -338,8 +184,8 @@ def run_optimize(spec: Spec, out: str, *, overwrite: bool = False, progress: boo
     o = spec.optimize
     n = len(spec.free)
     cap, gen0 = _capacity(spec, n)
-    f = _open(out, spec, cap, versions or _versions(), overwrite)
     pts = outer_points(spec)
+    f = store.open_optimization(out, spec, pts, cap, versions or _versions(), overwrite)
     names = list(spec.free_names)
     lo = np.array([fr.low for fr in spec.free])
     hi = np.array([fr.high for fr in spec.free])
@@ -347,18 +193,13 @@ def run_optimize(spec: Spec, out: str, *, overwrite: bool = False, progress: boo
     span = hi - lo
     try:
         if int(f.attrs["complete"]):
-            res = _read_points(f, pts)
+            res = store.read_best(f, [lab for lab, _ in pts])
             return OptimizeReport(out, o.method, o.metric, res, 0, 0, 0, 0, False,
                                   time.perf_counter() - t_start, already_complete=True)
         ev = get_evaluator(spec.robot, spec.gait, spec.duration, spec.settle)
-        A = f["archive"]
-        done_rows = np.asarray(A["done"][:], bool)
-        stored_x = np.asarray(A["x"][:])
-        stored_cost = np.asarray(A["cost"][:])
-        stored_metrics = {name: np.asarray(A["metrics"][name][:]) for name in A["metrics"]}
-        H = f["history"]
-        hist_row = int(np.asarray(H["done"][:], bool).sum())
-        best_done = np.asarray(f["best"]["done"][:], bool)
+        was = store.read_stored(f)
+        done_rows, stored_x, stored_cost = was.done, was.x, was.cost
+        stored_metrics, hist_row, best_done = was.metrics, was.history_rows, was.best_done
 
         counters = {"computed": 0, "replayed": 0, "evaluated": 0}
         results: list = [None] * len(pts)  # every point gets its PointResult below
@@ -374,7 +215,7 @@ def run_optimize(spec: Spec, out: str, *, overwrite: bool = False, progress: boo
         with StopFlag("the generation in flight") as stop:
             # every point not finished by an earlier run, each with its K independent runs
             live: list[_Point] = []
-            stored = _read_points(f, pts) if best_done.any() else []
+            stored = store.read_best(f, [lab for lab, _ in pts]) if best_done.any() else []
             for p, (label, point_vals) in enumerate(pts):
                 if best_done[p]:  # finished by an earlier run of this command
                     results[p] = stored[p]
@@ -470,7 +311,7 @@ def run_optimize(spec: Spec, out: str, *, overwrite: bool = False, progress: boo
                         computed_at += k
                         c = np.asarray(mets[o.metric], dtype=np.float64)
                         costs = np.where(np.isfinite(c), c, np.inf)
-                        _write_rows(f, r, X, costs, pt.index, mets)
+                        store.write_rows(f, r, X, costs, pt.index, mets)
                     pt.add(i, r, X, costs, mets)
                     if bar is not None:
                         bar.update(k)
@@ -483,14 +324,14 @@ def run_optimize(spec: Spec, out: str, *, overwrite: bool = False, progress: boo
                 nrow = pt.row - pt.row0
                 if sum(len(r.archive.costs) for _, r in mine) != nrow:
                     raise RuntimeError(f"archive rows of {pt.label!r} do not match the runs")
-                _write_archive_meta(f, pt, mine)
+                store.write_columns(f, pt.row0, archive_columns(pt, mine))
                 pr = pt.result(mine, list(stored_metrics))
                 results[pt.index] = pr
                 if stop.stop and any("callback" in r.stop for _, r in mine):
                     interrupted = True  # rows are stored; history and best come with the resume
                     continue
-                hist_row = _write_history(f, hist_row, pt, mine)
-                _write_best(f, pt.index, pr)
+                hist_row = store.write_history(f, hist_row, pt.index, history_columns(pt, mine))
+                store.write_best(f, pt.index, pr)
                 if verbose or bar is None:
                     _say_point(pr, names, o.metric)
         if bar is not None:
@@ -555,22 +396,7 @@ def _best_row(costs: np.ndarray):
     return int(np.argmin(np.where(np.isfinite(c), c, np.inf)))
 
 
-def _write_rows(f, r: int, X, costs, p: int, mets: dict) -> None:
-    """Write one generation's rows, flush, then mark them done and flush (kill-safe order)."""
-    k = len(X)
-    A = f["archive"]
-    A["x"][r:r + k] = X
-    A["cost"][r:r + k] = costs
-    A["point"][r:r + k] = p
-    for name in A["metrics"]:
-        if name in mets:
-            A["metrics"][name][r:r + k] = np.asarray(mets[name]).astype(A["metrics"][name].dtype)
-    f.flush()
-    A["done"][r:r + k] = 1
-    f.flush()
-
-
-def _write_archive_meta(f, pt: "_Point", mine) -> None:
+def archive_columns(pt: _Point, mine) -> dict[str, np.ndarray]:
     """Generation, restart and run index of each of the point's rows (the runs' rows
     interleave, one segment per round)."""
     nrow = pt.row - pt.row0
@@ -581,14 +407,10 @@ def _write_archive_meta(f, pt: "_Point", mine) -> None:
         cols["generation"][idx] = r.archive.generation
         cols["restart"][idx] = r.archive.restart
         cols["instance"][idx] = i
-    A = f["archive"]
-    for k, v in cols.items():
-        if k in A:  # files of an older version have no "instance"
-            A[k][pt.row0:pt.row] = v
-    f.flush()
+    return cols
 
 
-def _write_history(f, row: int, pt: "_Point", mine) -> int:
+def history_columns(pt: _Point, mine) -> dict[str, np.ndarray]:
     """One row per generation of every run of the point, in evaluation order; ``evals`` counts
     the point's rollouts (all runs) up to that generation, ``best_so_far`` is the point's."""
     parts = []
@@ -602,225 +424,9 @@ def _write_history(f, row: int, pt: "_Point", mine) -> int:
     order = np.lexsort((inst, evals))
     cat = {k: np.concatenate([np.asarray(getattr(h, k)) for _, h, _ in parts])[order]
            for k in ("restart", "generation", "popsize", "best", "median", "sigma", "mean")}
-    best = cat["best"]
-    G = len(order)
-    H = f["history"]
-    s = slice(row, row + G)
-    H["point"][s] = pt.index
-    H["evals"][s] = evals[order]
-    if "instance" in H:
-        H["instance"][s] = inst[order]
-    for k in ("restart", "generation", "popsize"):
-        H[k][s] = cat[k].astype(np.int64)
-    H["best"][s] = best
-    H["median"][s] = cat["median"]
-    H["best_so_far"][s] = np.minimum.accumulate(best)
-    H["sigma"][s] = cat["sigma"]
-    H["mean"][s] = cat["mean"]
-    f.flush()
-    H["done"][s] = 1
-    f.flush()
-    return row + G
-
-
-def _write_best(f, p: int, pr: PointResult) -> None:
-    B = f["best"]
-    B["x"][p] = pr.x
-    B["cost"][p] = pr.cost
-    B["evals"][p] = pr.evals
-    B["generations"][p] = pr.generations
-    B["stop"][p] = json.dumps(list(pr.stop))
-    for k, v in pr.metrics.items():
-        B["metrics"][k][p] = np.asarray(v).astype(B["metrics"][k].dtype)
-    f.flush()
-    B["done"][p] = 1
-    f.flush()
-
-
-def _read_points(f, pts) -> list[PointResult]:
-    B = f["best"]
-    out = []
-    for p, (label, _) in enumerate(pts):
-        out.append(PointResult(p, label, np.asarray(B["x"][p]), float(B["cost"][p]),
-                               int(B["evals"][p]), int(B["generations"][p]),
-                               tuple(json.loads(B["stop"][p] or "[]")),
-                               {k: B["metrics"][k][p] for k in B["metrics"]}))
-    return out
-
-
-# ---------------------------------------------------------------------------------------------
-# reading
-# ---------------------------------------------------------------------------------------------
-@dataclass
-class OptimizationData:
-    """An optimisation file read back (numpy)."""
-
-    path: str
-    method: str
-    metric: str
-    free: list[str]
-    units: list[str]
-    low: np.ndarray
-    high: np.ndarray
-    labels: list[str]
-    point_values: dict[str, np.ndarray]
-    point_coords: list[dict]  #: per point {axis: choice label or float}
-    x: np.ndarray  #: (N, n) every stored sample (done rows only, evaluation order)
-    cost: np.ndarray
-    generation: np.ndarray
-    restart: np.ndarray
-    point: np.ndarray
-    instance: np.ndarray  #: the independent run of its point each sample belongs to
-    metrics: dict[str, np.ndarray]
-    best_x: np.ndarray
-    best_cost: np.ndarray
-    best_evals: np.ndarray
-    best_done: np.ndarray
-    history: dict[str, np.ndarray]
-    complete: bool
-
-
-def load_optimization(path: str) -> OptimizationData:
-    """Read an optimisation results file (UserError if it is not one)."""
-    try:
-        f = h5py.File(path, "r")
-    except FileNotFoundError:
-        raise UserError(f"{path}: file not found") from None
-    except OSError as e:
-        raise UserError(f"{path}: not a readable HDF5 file ({' '.join(str(e).split())[:120]})") from None
-    with f:
-        if f.attrs.get("gaitjax_kind") != KIND:
-            raise UserError(f"{path}: is not a gaitjax optimisation file")
-        A = f["archive"]
-        done = np.asarray(A["done"][:], bool)
-        H = f["history"]
-        hd = np.asarray(H["done"][:], bool)
-        P = f["points"]
-        pv = {k: np.asarray(P[k][:]) for k in P if k != "label"}
-        labs = {k: json.loads(P[k].attrs["labels"]) for k in pv if "labels" in P[k].attrs}
-        npts = len(P["label"])
-        coords = []
-        for i in range(npts):
-            c = {}
-            for k, v in pv.items():
-                if k in labs:  # choice values are 0, 1, ... in label order? map by value
-                    c[k] = _label_of(f, k, float(v[i]), labs[k])
-                else:
-                    c[k] = float(v[i])
-            coords.append(c)
-        return OptimizationData(
-            path=path, method=str(f.attrs["method"]), metric=str(f.attrs["metric"]),
-            free=json.loads(f.attrs["free"]), units=json.loads(f.attrs["free_units"]),
-            low=np.asarray(f.attrs["free_low"]), high=np.asarray(f.attrs["free_high"]),
-            labels=[s.decode() if isinstance(s, bytes) else str(s) for s in P["label"][:]],
-            point_values=pv, point_coords=coords,
-            x=np.asarray(A["x"][:])[done], cost=np.asarray(A["cost"][:])[done],
-            generation=np.asarray(A["generation"][:])[done],
-            restart=np.asarray(A["restart"][:])[done], point=np.asarray(A["point"][:])[done],
-            instance=(np.asarray(A["instance"][:])[done] if "instance" in A
-                      else np.zeros(int(done.sum()), np.int32)),
-            metrics={k: np.asarray(A["metrics"][k][:])[done] for k in A["metrics"]},
-            best_x=np.asarray(f["best"]["x"][:]), best_cost=np.asarray(f["best"]["cost"][:]),
-            best_evals=np.asarray(f["best"]["evals"][:]),
-            best_done=np.asarray(f["best"]["done"][:], bool),
-            history={k: np.asarray(H[k][:])[hd] for k in H if k != "done"},
-            complete=bool(int(f.attrs["complete"])))
-
-
-def evals_to_reach(d: OptimizationData, point: int, target: float,
-                   instance: int | None = None) -> int | None:
-    """Rollouts the optimisation of ``point`` (or only its run ``instance``, counting that run's
-    own rollouts) used until its first cost <= ``target`` (None if it never got there)."""
-    sel = d.point == point
-    if instance is not None:
-        sel &= d.instance == instance
-    c = d.cost[sel]
-    hit = np.flatnonzero(np.isfinite(c) & (c <= target))
-    return int(hit[0]) + 1 if hit.size else None
-
-
-def _label_of(f, param: str, value: float, labels: list[str]) -> str:
-    """The choice label of ``value`` on axis ``param`` (labels were stored in axis order)."""
-    from gaitjax.registry import REGISTRY
-
-    try:
-        ps = REGISTRY.param_set(str(f.attrs["robot"]), str(f.attrs["gait"]))[param]
-        for lab in labels:
-            if float(ps.to_number(lab)) == value:
-                return lab
-    except Exception:  # noqa: BLE001 - a file of an older registry: fall back on the number
-        pass
-    return f"{value:g}"
-
-
-def info_lines(path: str) -> list[str]:
-    """What ``gaitjax info`` prints for an optimisation file."""
-    d = load_optimization(path)
-    with h5py.File(path, "r") as f:
-        name, robot, gait = (str(f.attrs.get(k, "?")) for k in ("spec_name", "robot", "gait"))
-        versions = f.attrs.get("versions", "{}")
-        runs = int(f.attrs.get("instances", 1))
-    lines = [f"{path}: optimisation {name} ({robot} / {gait}), {d.method} minimising {d.metric}"
-             + (f", {runs} independent runs a point" if runs > 1 else ""),
-             "  free: " + ", ".join(f"{n} in [{lo:g}, {hi:g}]{' ' + u if u else ''}"
-                                     for n, lo, hi, u in zip(d.free, d.low, d.high, d.units))]
-    for p, lab in enumerate(d.labels):
-        n_p = int((d.point == p).sum())
-        if d.best_done[p]:
-            xs = ", ".join(f"{n}={v:.4g}" for n, v in zip(d.free, d.best_x[p]))
-            lines.append(f"  {lab}: {n_p} rollouts, best {d.metric} {d.best_cost[p]:.4g} at {xs}")
-        else:
-            c = d.cost[d.point == p]
-            best = f", best so far {np.min(c):.4g}" if c.size and np.isfinite(c).any() else ""
-            lines.append(f"  {lab}: {n_p} rollouts stored, not finished{best}")
-    lines.append(f"  archive: {len(d.cost)} samples ({int(np.isinf(d.cost).sum())} failed), "
-                 f"{len(d.history.get('evals', []))} generations; complete={int(d.complete)}")
-    try:
-        v = json.loads(versions)
-        lines.append("  versions: " + ", ".join(f"{k} {v[k]}" for k in
-                                                 ("gaitjax", "jax", "mujoco", "mujoco-mjx") if k in v))
-    except ValueError:
-        pass
-    return lines
-
-
-def match_point(d: OptimizationData, coords: dict) -> int | None:
-    """The optimisation point whose outer coordinates equal ``coords`` (a heat-map panel's)."""
-    for p, c in enumerate(d.point_coords):
-        if all(k in coords and (c[k] == coords[k] if isinstance(c[k], str)
-                                else math.isclose(c[k], float(coords[k]), rel_tol=1e-9, abs_tol=1e-12))
-               for k in c):
-            return p
-    return None
-
-
-def compare_with_grid(opt_path: str, grid_path: str) -> list[str]:
-    """Lines comparing each optimisation with the best cell of the matching grid panel."""
-    from gaitjax.plot import panel_minima
-
-    d = load_optimization(opt_path)
-    x = d.free[0] if d.free else None
-    y = d.free[1] if len(d.free) > 1 else None
-    minima = panel_minima(grid_path, metric=d.metric, x=x, y=y)
-    from gaitjax.sweep.store import read_results
-
-    axes, _, _ = read_results(grid_path)
-    cells = int(np.prod([len(axes[n]) for n in d.free if n in axes])) if d.free else 0
-    out = []
-    for pm in minima:
-        p = match_point(d, pm.panel)
-        head = ", ".join(f"{k}={v}" for k, v in pm.panel.items()) or "all"
-        if p is None:
-            out.append(f"{head}: no optimisation of these coordinates in {opt_path}")
-            continue
-        n_p = int((d.point == p).sum())
-        best = float(np.min(d.cost[d.point == p])) if n_p else math.inf
-        if pm.value is None:
-            out.append(f"{head}: the grid has no valid cell; optimiser best {d.metric} {best:.4g}")
-            continue
-        k = evals_to_reach(d, p, pm.value)
-        reach = (f"reached the grid's best after {k} rollouts" if k is not None
-                 else "did not reach the grid's best")
-        out.append(f"{head}: grid best {d.metric} {pm.value:.4g} over {cells} cells; optimiser best "
-                   f"{best:.4g} in {n_p} rollouts; {reach}")
-    return out
+    cols = {"evals": evals[order], "instance": inst[order]}
+    cols |= {k: cat[k].astype(np.int64) for k in ("restart", "generation", "popsize")}
+    cols |= {"best": cat["best"], "median": cat["median"],
+             "best_so_far": np.minimum.accumulate(cat["best"]), "sigma": cat["sigma"],
+             "mean": cat["mean"]}
+    return cols

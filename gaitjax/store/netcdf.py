@@ -69,3 +69,31 @@ def variable(g, name: str, data, dims, compression=None, **attrs):
         d.dims[i].attach_scale(s)
     set_attrs(d, attrs)
     return d
+
+
+def empty(g, name: str, shape, dtype, fill, dims, **attrs):
+    """A preallocated dataset ``name`` of ``shape`` filled with ``fill``, its dimensions attached
+    to the scales ``dims`` (storage allocated now, so later writes change raw data only)."""
+    d = g.create_dataset(name, shape=tuple(shape), dtype=dtype, fillvalue=fill)
+    if d.shape != tuple(s.shape[0] for s in dims):
+        raise ValueError(f"{g.name}/{name}: shape {d.shape} does not match its dimensions "
+                         f"{[s.name for s in dims]}")
+    for i, s in enumerate(dims):
+        d.dims[i].attach_scale(s)
+    set_attrs(d, attrs)
+    return d
+
+
+def string_dtype():
+    """The HDF5 type of variable-length UTF-8 strings (a netCDF ``string``)."""
+    import h5py
+
+    return h5py.string_dtype("utf-8")
+
+
+def open_file(path: str, mode: str = "r", **kw):
+    """An HDF5 file of this package's layouts (``h5py.File``): every results file is opened
+    through this module or the layout modules beside it."""
+    import h5py
+
+    return h5py.File(path, mode, **kw)

@@ -1,0 +1,32 @@
+"""Every results file, written and read through one package; all netCDF-4 (HDF5 dimension
+scales, written with h5py) that ``xarray.open_dataset(path, engine="h5netcdf")`` opens without
+options (a file's groups with ``group=NAME``):
+
+- :mod:`~gaitjax.store.sweep`: a sweep's grid, chunk by chunk, resumable;
+- :mod:`~gaitjax.store.optimization`: an optimisation's archive, history and bests;
+- :mod:`~gaitjax.store.netcdf`: the dimension scales and variables every layout, the study
+  files included, is built of;
+- :mod:`~gaitjax.store.panels`: a sweep file's metric as panels, for plots and analysis.
+
+:func:`kind_of` tells the layout of a file.
+"""
+
+from __future__ import annotations
+
+
+def kind_of(path: str) -> str | None:
+    """``"sweep"``, ``"optimize"`` or ``"study"`` (a study's netCDF file), from the file's root
+    attributes; None for a file that is not a readable HDF5 file."""
+    from gaitjax.store import netcdf
+
+    try:
+        with netcdf.open_file(path, "r") as f:
+            kind = f.attrs.get("gaitjax_kind")
+            if kind is not None:
+                return kind.decode() if isinstance(kind, bytes) else str(kind)
+            return "sweep" if "gaitjax_format" in f.attrs else "study"
+    except OSError:
+        return None
+
+
+__all__ = ["kind_of"]
