@@ -32,7 +32,7 @@ from matplotlib.patches import Patch
 from gaitjax.errors import UserError
 from gaitjax.store.panels import (CAT_FAILED, CAT_NONFINITE, CAT_OK, CAT_PENDING, FAILED_METRIC,
                                   PanelMin, Results, best_cells, choose_axes, load_results,
-                                  panel_minima, panels_of)
+                                  panel_minima, panels_of)  # panel_minima: public here too
 from gaitjax.sweep.grid import resolve_axis_name
 
 #: Perceptually uniform colormap of the metric values.

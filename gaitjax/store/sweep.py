@@ -37,18 +37,15 @@ chunk (rollouts per batched evaluation), chunk_per_device, n_devices, device_kin
 bytes_per_rollout (XLA's memory analysis of the compiled chunk, per device, -1 if unknown) and
 chunk_limit (what chose the chunk: grid, cap, memory, --chunk, stored, split).
 
-While a sweep writes, HDF5's file lock keeps other writers out; :func:`read_results` falls back to
-reading without the lock, i.e. a snapshot as of the writer's last flush.
+Reading (:func:`read_results`, also while a sweep writes the file) is in
+:mod:`gaitjax.store.sweep_read`.
 """
 
 from __future__ import annotations
 
-import errno
 import json
 import os
-import re
 import shutil
-from dataclasses import dataclass
 from datetime import datetime, timezone
 from typing import Mapping, Sequence
 
@@ -57,17 +54,12 @@ import numpy as np
 
 from gaitjax.errors import UserError
 from gaitjax.params import MetricSpec
+from gaitjax.store.sweep_read import (DONE, FORMAT, InUse, attr_value, in_use, is_lock_error,
+                                      read_header, read_results, reason, str_attr)
 from gaitjax.sweep.spec import Spec, diff_specs
-
-#: Layout version written to the ``gaitjax_format`` root attribute.
-FORMAT = 1
-#: Name of the dataset marking finished rollouts.
-DONE = "done"
 
 _STR = h5py.string_dtype("utf-8")
 _FILL = {"float": (np.float32, np.float32(np.nan)), "flag": (np.int8, np.int8(-1))}
-_REQUIRED_ATTRS = ("gaitjax_format", "spec_hash", "spec_content", "axis_names", "metric_names",
-                   "complete")
 #: root attributes describing how the last run computed the sweep (see SweepStore.note_run)
 RUN_ATTRS = ("chunk", "chunk_per_device", "n_devices", "device_kind", "bytes_per_rollout",
              "chunk_limit")
@@ -79,134 +71,8 @@ DISK_MARGIN = 1 << 20
 between_flushes = None
 
 
-class _InUse(UserError):
-    """The file is locked by another process (a sweep writing it)."""
-
-
-def _in_use(path: str) -> _InUse:
-    return _InUse(f"{path}: in use by another process (a sweep writing it?)")
-
-
 def _now() -> str:
     return datetime.now(timezone.utc).isoformat(timespec="seconds")
-
-
-def _is_lock_error(e: OSError) -> bool:
-    """Whether h5py failed to open a file because another process holds its HDF5 lock."""
-    return e.errno in (errno.EAGAIN, errno.EWOULDBLOCK) or "unable to lock file" in str(e)
-
-
-def _reason(e: BaseException) -> str:
-    """A short one-line reason from an h5py/OS error.
-
-    ``"Unable to synchronously open file (file signature not found)"`` -> ``"file signature not
-    found"``; an error carrying the OS message (``error message = '...'``) -> that message.
-    """
-    if isinstance(e, OSError) and e.filename is not None and e.strerror:
-        return e.strerror  # a plain OS error, e.g. from os.replace
-    text = e.args[0] if isinstance(e, KeyError) and e.args else e  # KeyError's str() quotes it
-    msg = " ".join(str(text).split())
-    m = re.search(r"error message = '([^']*)'", msg)
-    if m:
-        return m.group(1)
-    m = re.fullmatch(r"(?:\[Errno \d+\] )?Unable to synchronously \w+ \w+ \((.*)\)", msg)
-    if m:
-        msg = m.group(1)
-    elif isinstance(e, OSError) and e.strerror and msg.startswith("[Errno"):
-        msg = " ".join(str(e.strerror).split())  # a plain OS error: "No space left on device"
-    return msg[:200] if msg else type(e).__name__
-
-
-# ----------------------------------------------------------------------------------------------
-# Reading and validating an existing file
-
-
-@dataclass(frozen=True)
-class _Header:
-    spec_hash: str
-    content: dict
-    axis_names: list[str]
-    metric_names: list[str]
-    shape: tuple[int, ...]
-    complete: bool = False
-
-
-def _str_attr(v) -> str:
-    return v.decode("utf-8") if isinstance(v, bytes) else str(v)
-
-
-def _header(f: h5py.File, path: str) -> _Header:
-    """Check that ``f`` is a gaitjax results file and read what identifies its sweep.
-
-    Any failure of HDF5 to read its metadata (bad checksums, garbage in place of object headers:
-    HDF5 raises OSError, RuntimeError, KeyError or ValueError) is a damaged file.
-    """
-    try:
-        return _checked_header(f, path)
-    except UserError:
-        raise
-    except (OSError, RuntimeError, KeyError, ValueError, TypeError) as e:
-        raise UserError(f"{path}: damaged HDF5 file ({_reason(e)}); it was left untouched") from None
-
-
-def _checked_header(f: h5py.File, path: str) -> _Header:
-    def bad(what: str):
-        raise UserError(f"{path}: not a gaitjax results file ({what})") from None
-
-    for key in _REQUIRED_ATTRS:
-        if key not in f.attrs:
-            bad(f"missing attribute {key!r}")
-    try:
-        fmt = int(f.attrs["gaitjax_format"])
-        content = json.loads(_str_attr(f.attrs["spec_content"]))
-        axis_names = json.loads(_str_attr(f.attrs["axis_names"]))
-        metric_names = json.loads(_str_attr(f.attrs["metric_names"]))
-    except (TypeError, ValueError) as e:
-        bad(f"unreadable attributes: {_reason(e)}")
-    if fmt != FORMAT:
-        raise UserError(f"{path}: results file format {fmt}, this gaitjax reads format {FORMAT}")
-    try:
-        shape = tuple(int(f[a].shape[0]) for a in axis_names)
-        for name in [*metric_names, DONE]:
-            if name not in f or f[name].shape != shape:
-                bad(f"dataset {name!r} missing or not of shape {shape}")
-        f[DONE][()]  # reading it proves the data region is intact
-    except (KeyError, TypeError, IndexError) as e:
-        bad(f"bad or missing axis dataset: {_reason(e)}")
-    except OSError as e:
-        raise UserError(f"{path}: damaged HDF5 file ({_reason(e)})") from None
-    try:
-        complete = bool(int(f.attrs["complete"]))
-    except (TypeError, ValueError):
-        bad("unreadable attribute 'complete'")
-    return _Header(spec_hash=_str_attr(f.attrs["spec_hash"]), content=content,
-                   axis_names=list(axis_names), metric_names=list(metric_names), shape=shape,
-                   complete=complete)
-
-
-def _open_read(path: str, snapshot: bool) -> h5py.File:
-    """Open for reading; with ``snapshot``, fall back to no file lock if a writer holds it."""
-    if os.path.isdir(path):
-        raise UserError(f"{path}: is a directory, not a results file")
-    if not os.path.exists(path):
-        raise UserError(f"{path}: results file not found")
-    try:
-        return h5py.File(path, "r")
-    except OSError as e:
-        if _is_lock_error(e):
-            if snapshot:
-                try:
-                    return h5py.File(path, "r", locking=False)
-                except OSError as e2:
-                    raise UserError(f"{path}: cannot read results file ({_reason(e2)})") from None
-            raise _in_use(path) from None
-        note = "" if snapshot else "; it was left untouched"
-        raise UserError(f"{path}: not a readable HDF5 file ({_reason(e)}){note}") from None
-
-
-def _read_header(path: str) -> _Header:
-    with _open_read(path, snapshot=False) as f:
-        return _header(f, path)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -322,7 +188,7 @@ def _create(path: str, spec: Spec, metrics: Sequence[MetricSpec], versions: Mapp
     except OSError as e:
         if os.path.exists(tmp):
             os.remove(tmp)
-        why = _reason(e)
+        why = reason(e)
         raise UserError(f"{path}: cannot create results file in {parent} ({why})") from None
     except BaseException:
         if os.path.exists(tmp):
@@ -394,15 +260,15 @@ class SweepStore:
         try:
             self._f = h5py.File(path, "r" if read_only else "r+")
         except OSError as e:
-            if _is_lock_error(e):
-                raise _in_use(path) from None
-            raise UserError(f"{path}: cannot open for writing ({_reason(e)})") from None
+            if is_lock_error(e):
+                raise in_use(path) from None
+            raise UserError(f"{path}: cannot open for writing ({reason(e)})") from None
         try:
             done = np.asarray(self._f[DONE][()])
             self._done = done.astype(bool).reshape(self.shape)
             if resumed:
                 self._check_consistent(done)
-            self.versions = json.loads(_str_attr(self._f.attrs.get("versions", "{}")))
+            self.versions = json.loads(str_attr(self._f.attrs.get("versions", "{}")))
             if resumed and not self.complete:
                 note = (" with other versions " + json.dumps(dict(versions), sort_keys=True)
                         if dict(versions) != self.versions else "")
@@ -454,7 +320,7 @@ class SweepStore:
     @property
     def run_info(self) -> dict:
         """The run attributes (:data:`RUN_ATTRS`) stored by the last run, as Python values."""
-        return {k: _attr_value(self._f.attrs[k]) for k in RUN_ATTRS if k in self._f.attrs}
+        return {k: attr_value(self._f.attrs[k]) for k in RUN_ATTRS if k in self._f.attrs}
 
     def note_run(self, info: Mapping, event: str | None = None) -> None:
         """Store how this run computes the sweep (keys of :data:`RUN_ATTRS`) and log ``event``.
@@ -540,7 +406,7 @@ class SweepStore:
                 d[index] = np.ones(shp, dtype=np.int8)
             self._f.flush()
         except OSError as e:  # disk full, I/O error, file gone: stop, keep what is marked done
-            raise UserError(f"{self.path}: cannot write results ({_reason(e)}); the "
+            raise UserError(f"{self.path}: cannot write results ({reason(e)}); the "
                             f"{self.n_done} rollouts marked done are kept, rerun the same "
                             "command to compute the rest") from None
         self._done.reshape(-1)[sidx] = True
@@ -556,7 +422,7 @@ class SweepStore:
             self._f.flush()
 
     def _log(self, event: str) -> None:
-        hist = _str_attr(self._f.attrs.get("history", ""))
+        hist = str_attr(self._f.attrs.get("history", ""))
         self._f.attrs["history"] = (hist + "\n" if hist else "") + f"{_now()} {event}"
 
     def close(self) -> None:
@@ -619,8 +485,8 @@ def open_store(path, spec: Spec, metrics: Sequence[MetricSpec], versions: Mappin
         raise UserError(f"{path}: is a directory, not a results file")
     if os.path.lexists(path):
         try:
-            head = _read_header(path)
-        except _InUse:
+            head = read_header(path)
+        except InUse:
             raise
         except UserError:
             if not overwrite:
@@ -641,55 +507,5 @@ def open_store(path, spec: Spec, metrics: Sequence[MetricSpec], versions: Mappin
     return SweepStore(path, spec, metrics, resumed=False, versions=versions)
 
 
-# ----------------------------------------------------------------------------------------------
-# Reading results
-
-
-def _attr_value(v):
-    if isinstance(v, bytes):
-        return v.decode("utf-8")
-    if isinstance(v, np.ndarray):
-        return v.tolist() if v.dtype.kind in "OSU" else v.copy()
-    if isinstance(v, np.generic):
-        return v.item()
-    return v
-
-
-def read_results(path) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], dict]:
-    """Read a whole results file (also one still being written: a snapshot).
-
-    Returns:
-      axes: axis name -> coordinate array, in grid order: float64 values, or for a choice axis
-        its labels (str array).
-      data: metric name -> array of the grid shape (float32; int8 for flags, -1 = not
-        computed), plus ``"done"`` -> bool array of the grid shape.
-      attrs: the root attributes decoded (``spec_content`` and ``versions`` as dicts,
-        ``axis_names`` / ``metric_names`` as lists, ``complete`` as bool, numbers as Python
-        numbers), plus ``"variables"``: name -> attribute dict of every axis, metric and done.
-
-    Raises:
-      UserError: file missing, not HDF5 or not a gaitjax results file.
-    """
-    path = os.fspath(path)
-    with _open_read(path, snapshot=True) as f:
-        head = _header(f, path)
-        try:
-            axes = {}
-            for a in head.axis_names:
-                d = f[a]
-                axes[a] = (d.asstr()[()].astype(str) if h5py.check_string_dtype(d.dtype)
-                           else np.asarray(d[()], dtype=np.float64))
-            data = {m: np.asarray(f[m][()]) for m in head.metric_names}
-            data[DONE] = np.asarray(f[DONE][()]).astype(bool)
-            attrs = {k: _attr_value(v) for k, v in f.attrs.items()}
-            variables = {n: {k: _attr_value(v) for k, v in f[n].attrs.items()
-                             if k not in ("CLASS", "NAME", "REFERENCE_LIST", "DIMENSION_LIST")}
-                         for n in [*head.axis_names, *head.metric_names, DONE]}
-        except OSError as e:
-            raise UserError(f"{path}: damaged HDF5 file ({_reason(e)})") from None
-    for k in ("spec_content", "versions", "axis_names", "metric_names"):
-        if isinstance(attrs.get(k), str):
-            attrs[k] = json.loads(attrs[k])
-    attrs["complete"] = bool(attrs.get("complete", 0))
-    attrs["variables"] = variables
-    return axes, data, attrs
+__all__ = ["DONE", "FORMAT", "RUN_ATTRS", "SweepStore", "estimated_size", "open_store",
+           "range_slabs", "read_results"]

@@ -42,7 +42,7 @@ from typing import Callable
 
 import numpy as np
 
-from gaitjax.batch import BatchEvaluator, OutOfMemory, Rows
+from gaitjax.batch import BatchEvaluator, OutOfMemory
 from gaitjax.errors import UserError
 from gaitjax.signals import StopFlag
 from gaitjax.metrics import METRICS
