@@ -232,3 +232,29 @@ def test_mistakes(tmp_path):
     with pytest.raises(UserError, match="nothing to plot"):
         plot_heatmaps(empty, tmp_path / "x.png")
     assert not (tmp_path / "x.png").exists()
+
+
+def test_the_panels_model_cuts_the_grid_as_the_file_holds_it(tmp_path):
+    """gaitjax.store.panels (shared by plot, interactive and analysis): two numeric axes span a
+    panel, the choice axis gives the panels, each panel's cells and categories are the file's."""
+    from gaitjax.store.panels import (CAT_FAILED, CAT_NONFINITE, CAT_OK, CAT_PENDING,
+                                      choose_axes, load_results, panels_of)
+
+    path = tmp_path / "s.h5"
+    spec, cot, failed, done = synthetic(path)
+    d = load_results(path, "cot")
+    xi, yi, others = choose_axes(d, None, None)
+    assert (d.axes[xi].name, d.axes[yi].name) == ("ellipse.period", "ellipse.lag")
+    assert [a.name for a in (d.axes[i] for i in others)] == ["ellipse.symmetry"]
+    panels = panels_of(d, others)
+    assert [c for c, _ in panels] == [{"ellipse.symmetry": "symmetric"},
+                                      {"ellipse.symmetry": "antisymmetric"}]
+    for k, (_, combo) in enumerate(panels):
+        v, cat = d.panel(others, combo)
+        assert v.shape == (7, 9)
+        ok = done[k] & ~failed[k] & np.isfinite(cot[k])
+        np.testing.assert_array_equal(cat == CAT_OK, ok)
+        np.testing.assert_array_equal(v[ok], cot[k][ok])
+        np.testing.assert_array_equal(cat == CAT_PENDING, ~done[k])
+        np.testing.assert_array_equal(cat == CAT_FAILED, failed[k] & done[k])
+        assert (cat[done[k] & ~failed[k] & ~np.isfinite(cot[k])] == CAT_NONFINITE).all()

@@ -10,7 +10,8 @@ started it (so a resumed sweep runs the very same compiled shape); else chosen f
 free memory and the footprint XLA measures for the compiled chunk (:mod:`gaitjax.sweep.memory`),
 at most a per-platform cap. A chunk that does not fit, by XLA's own memory analysis or by an
 out-of-memory error when it runs, is halved (still padded to one shape) and retried; the smaller
-size is stored for the rest of the sweep and for a resume.
+size is stored for the rest of the sweep and for a resume. The chunks are evaluated by
+:class:`gaitjax.batch.BatchEvaluator`, as optimisations and studies evaluate theirs.
 
 Resume. Each finished chunk is written and flushed at once, with its "done" mask, so an
 interrupted or killed sweep loses at most the chunk in flight; running the same command again
