@@ -170,7 +170,7 @@ def run_optimize(spec: Spec, out: str, *, overwrite: bool = False, progress: boo
     """
     import jax
 
-    from gaitjax.batch import BatchEvaluator
+    from gaitjax.batch import BatchEvaluator, OutOfMemory
     from gaitjax.optim import Termination, cmaes_steps, nelder_mead_steps, run_together
     from gaitjax.rollout import get_evaluator, rollout_keys
     from gaitjax.sweep.memory import cap_per_device
@@ -292,8 +292,11 @@ def run_optimize(spec: Spec, out: str, *, overwrite: bool = False, progress: boo
                             for name in live[0].base}
                     flat = base | {name: Xs[:, j] for j, name in enumerate(names)}
                     # keyed by archive row: a resumed run reproduces every rollout exactly
-                    done = bev.evaluate(bev.rows(flat, rollout_keys(spec.seed, rows)),
-                                        per_device[0])
+                    try:
+                        done = bev.evaluate(bev.rows(flat, rollout_keys(spec.seed, rows)),
+                                            per_device[0])
+                    except OutOfMemory as e:
+                        raise UserError(f"{out}: {e}") from None
                     mets_all, per_device[0] = done.metrics, done.per_device
                     counters["computed"] += len(Xs)
                     counters["evaluated"] += done.evaluated
