@@ -36,7 +36,7 @@ import time
 
 import numpy as np
 
-from gaitjax import netcdf
+from gaitjax.store import netcdf
 from gaitjax.errors import UserError
 
 #: friction and grip strength (load limit, N) ranges of the randomised trials
@@ -86,6 +86,7 @@ def run(*, trials: int = 32, duration: float = 8.0, settle: float = 2.0, seed: i
         walls_deg=(75.0, 90.0), rate: float = 0.05, k_c: float = 1.0, law: str = "deadband",
         k_p: float = 0.005, log=print):
     """Run the study; returns {wall_deg: {controller: {"metrics", "extras", "stats"}}, ...}."""
+    from gaitjax.batch import BatchEvaluator
     from gaitjax.rollout import get_evaluator, rollout_keys
     from gaitjax.metrics.rise import profile_stats
 
@@ -94,6 +95,7 @@ def run(*, trials: int = 32, duration: float = 8.0, settle: float = 2.0, seed: i
     if not 0 < settle < duration:
         raise UserError(f"--settle must lie in (0, duration), got {settle} for duration {duration}")
     ev = get_evaluator("rise", "offsets", float(duration), float(settle))
+    bev = BatchEvaluator(ev, extras=True)
     duty = ev.param_set["offsets.duty"].default_number
     cond = conditions(trials, seed)
     keys = rollout_keys(seed, range(2 * trials))
@@ -101,7 +103,8 @@ def run(*, trials: int = 32, duration: float = 8.0, settle: float = 2.0, seed: i
     for w in walls_deg:
         t0 = time.perf_counter()
         flat = batch(cond, math.radians(w), rate, k_c, law, k_p)
-        met, ex = ev.evaluate_extras(flat, keys)
+        done = bev.evaluate(bev.rows(flat, keys))  # one chunk, at most the platform's cap
+        met, ex = done.metrics, done.extras
         log(f"wall {w:g} deg: {2 * trials} rollouts of {duration:g} s in {time.perf_counter() - t0:.1f} s")
         per = {}
         for ci, name in enumerate(CONTROLLERS):
@@ -170,8 +173,6 @@ def write_h5(path: str, results) -> None:
     ``conditions`` (``trial``), and per wall and controller ``wall_<w>deg/<controller>/``
     ``profile`` (``leg`` 1-6, ``phase`` bin centres in turns, ``force`` bin centres in N for
     ``hist``), ``metrics`` and ``params`` (``trial``), ``trials`` (``trial``, ``leg``)."""
-    import h5py
-
     from gaitjax.registry import REGISTRY
     from gaitjax.rollout import metrics_for
     from gaitjax.metrics.rise import FORCE_BIN, FORCE_RANGE, N_PHASE, force_edges
@@ -187,7 +188,7 @@ def write_h5(path: str, results) -> None:
     def trial_scale(g, n):
         return netcdf.scale(g, "trial", np.arange(n, dtype=np.int64), long_name=_TRIAL_DOC)
 
-    with h5py.File(path, "w") as f:
+    with netcdf.open_file(path, "w") as f:
         f.attrs["description"] = ("RiSE feedforward pentapod vs feedback behaviour: traction force profiles by "
                                   "leg phase (Figs. 8-9), climb progress and falls, randomised trials")
         f.attrs["settings"] = json.dumps(results["settings"])
@@ -335,9 +336,9 @@ def main(argv=None) -> int:
         print(f"gaitjax: need --trials >= 1 and 0 < --settle < --duration, got {a.trials}, {a.settle:g}, "
               f"{a.duration:g}", file=sys.stderr)
         return 2
-    from gaitjax.cli import _enable_compile_cache
+    from gaitjax.cache import enable_compile_cache
 
-    _enable_compile_cache()  # as the gaitjax command does: GAITJAX_CACHE, default ~/.cache/gaitjax
+    enable_compile_cache()  # as the gaitjax command does: GAITJAX_CACHE, default ~/.cache/gaitjax
     try:
         res = run(trials=a.trials, duration=a.duration, settle=a.settle, seed=a.seed, walls_deg=walls,
                   rate=a.rate, k_c=a.k_c, law=a.law, k_p=a.k_p, log=lambda s: print(s, file=sys.stderr, flush=True))

@@ -1,0 +1,435 @@
+"""``gaitjax optimize``, the run: tune a spec's free parameters with CMA-ES or Nelder-Mead.
+
+An optimisation spec is a sweep spec with ``[[free]]`` parameters (box-bounded) and an
+``[optimize]`` table (see :mod:`gaitjax.sweep.spec`). Its ``[[axes]]``, if any, form an outer
+grid: one optimisation per grid point (the Minitaur seed optimises each left/right symmetry
+separately). The optimisations of all outer points run together, and with ``instances = K``
+each point has K independent runs (own seeds and start points, the point's ``max_evals`` split
+between them): every round, the populations of all of them are one batched rollout of the
+spec's robot and gait, padded to one fixed batch so that a single compiled function serves every
+round (and every restart, whose larger populations are cut into batches of that size).
+
+A failed rollout (a fall, a divergence, no progress: cost inf) ranks after every finite cost,
+as the optimisers require; among failed ones the optimiser is shown how long the robot stayed
+upright and how far it went (:func:`ranking_costs`), so that a search started among falls is
+led towards gaits that stand. The archive keeps the true cost (inf).
+
+Everything evaluated is kept, as the Minitaur seed uses every CMA-ES sample to map CoT over the
+parameter space: the archive has every sample's parameters, cost, generation, restart, outer
+point and all its metrics (``fell``, ``distance``, ``speed``, ...).
+
+The results file (netCDF-4, ``gaitjax_kind = "optimize"``) is laid out, written and read by
+:mod:`gaitjax.store.optimization`: every sample with its metrics, one row per generation, the
+best of each outer point.
+
+Like a sweep, the file is written as the optimisation goes (each generation's rows flushed, then
+marked done) and is never left unreadable by a killed process: storage is preallocated, so
+writes change raw data only. Interrupted (SIGINT/SIGTERM after the generation in flight, or a
+kill), the same command resumes it: the optimiser is deterministic given the spec's seed, so it
+is replayed from the stored costs without simulating again (the replayed samples are checked
+against the stored ones) until it reaches the first generation not stored.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from gaitjax.errors import UserError
+from gaitjax.store import optimization as store
+from gaitjax.store.optimization import PointResult
+from gaitjax.sweep.spec import Spec
+
+
+@dataclass
+class OptimizeReport:
+    path: str
+    method: str
+    metric: str
+    points: list[PointResult]
+    computed: int  #: rollouts simulated by this call
+    replayed: int  #: rollouts served from the file (resume)
+    evaluated: int  #: rollouts the device ran, padding included
+    batch: int  #: the fixed batch of the compiled evaluator
+    interrupted: bool
+    wall_s: float
+    already_complete: bool = False
+
+
+def instance_seed(seed: int, point: int, instance: int) -> int:
+    """The seed of run ``instance`` at outer point ``point``: the spec's seed plus the point for
+    the first run (as with one run a point), a hash of all three for the others."""
+    if instance == 0:
+        return int(seed) + int(point)
+    return int(np.random.SeedSequence([int(seed), int(point), int(instance)]).generate_state(1)[0]
+               % 2**31)
+
+
+def _start(x0: np.ndarray, lo: np.ndarray, span: np.ndarray, instance: int, restart_from: str):
+    """Where a CMA-ES run (and its restarts) starts: ``init`` everywhere, or, with
+    ``restart_from = "random"``, the first run of the first instance at init and every other
+    start uniform in the box."""
+    if restart_from != "random":
+        return x0
+    calls: list[int] = []
+
+    def start(rng):
+        calls.append(1)
+        if instance == 0 and len(calls) == 1:
+            return x0
+        return lo + rng.random(len(lo)) * span
+
+    return start
+
+
+class _Point:
+    """The bookkeeping of one outer point's optimisation: what each of its runs evaluated, one
+    segment of archive rows a round (the runs' rows interleave), and its best so far."""
+
+    def __init__(self, index: int, label: str, base: dict, row0: int):
+        self.index, self.label, self.base, self.row0 = index, label, base, row0
+        self.row = row0
+        self.best = math.inf
+        self.gen = 0
+        self.segments: list[tuple[int, int, np.ndarray, np.ndarray, dict]] = []  # i, r, X, c, mets
+
+    def add(self, i: int, r: int, X: np.ndarray, costs: np.ndarray, mets: dict) -> None:
+        self.segments.append((i, r, X, costs, mets))
+        fin = costs[np.isfinite(costs)]
+        if fin.size:
+            self.best = min(self.best, float(fin.min()))
+
+    def of_run(self, i: int) -> list[tuple[int, int, np.ndarray, np.ndarray, dict]]:
+        return [sg for sg in self.segments if sg[0] == i]
+
+    def result(self, mine, metric_names) -> PointResult:
+        rows = sorted(self.segments, key=lambda sg: sg[1])  # archive order
+        allc = np.concatenate([sg[3] for sg in rows]) if rows else np.zeros(0)
+        ib = _best_row(allc)
+        if ib is not None:
+            allx = np.concatenate([sg[2] for sg in rows])
+            bm = {k: np.concatenate([sg[4][k] for sg in rows])[ib] for k in metric_names}
+            x, cost = allx[ib], float(allc[ib])
+        else:
+            bm, x, cost = {}, np.asarray(mine[0][1].x), math.inf
+        stop: list[str] = []
+        for _, r in mine:
+            stop += [s for s in r.stop if s not in stop]
+        return PointResult(self.index, self.label, x, cost, int(self.row - self.row0),
+                           int(sum(r.generations for _, r in mine)), tuple(stop), bm)
+
+
+# ---------------------------------------------------------------------------------------------
+# outer grid
+# ---------------------------------------------------------------------------------------------
+def outer_points(spec: Spec) -> list[tuple[str, dict[str, float]]]:
+    """(label, {param: value}) of every outer grid point, C order (one point without axes)."""
+    if not spec.axes:
+        return [("all", {})]
+    idx = np.stack(np.unravel_index(np.arange(spec.size), spec.shape), axis=1)
+    out = []
+    for row in idx:
+        vals, parts = {}, []
+        for ax, k in zip(spec.axes, row):
+            vals[ax.param] = float(ax.values[k])
+            shown = ax.labels[k] if ax.labels is not None else f"{ax.values[k]:g}"
+            parts.append(f"{ax.param}={shown}")
+        out.append((", ".join(parts), vals))
+    return out
+
+
+def _capacity(spec: Spec, n: int) -> tuple[int, int]:
+    """(archive rows, first population) to preallocate for each optimisation."""
+    from gaitjax.optim import default_popsize
+
+    o = spec.optimize
+    K = o.instances  # each run stops after the generation that reaches its share of max_evals
+    share = -(-o.max_evals // K)
+    if o.method == "cmaes":
+        lam0 = o.popsize or default_popsize(n)
+        biggest = lam0 * (2 ** 9 if o.restarts != "none" else 1)  # IPOP/BIPOP: 9 restarts at most
+        return o.max_evals + K * min(biggest, max(share, lam0)), lam0
+    # Nelder-Mead evaluates n + 1 vertices once, then 4 trial points per iteration (a shrink: n):
+    # the batch follows the iterations, the rare larger steps are cut into several batches
+    return o.max_evals + K * max(n + 1, 4) * o.repeats, 4 * o.repeats
+
+
+# ---------------------------------------------------------------------------------------------
+# running
+# ---------------------------------------------------------------------------------------------
+def run_optimize(spec: Spec, out: str, *, overwrite: bool = False, progress: bool = True,
+                 verbose: bool = False, versions: dict | None = None) -> OptimizeReport:
+    """Optimise ``spec``'s free parameters at every outer grid point; write ``out`` (HDF5).
+
+    An existing file of the same spec is resumed (replayed from its stored costs) or, when
+    complete, left alone; one of another spec is refused unless ``overwrite``.
+    """
+    import jax
+
+    from gaitjax.batch import BatchEvaluator, OutOfMemory
+    from gaitjax.optim import Termination, cmaes_steps, nelder_mead_steps, run_together
+    from gaitjax.rollout import get_evaluator, rollout_keys
+    from gaitjax.sweep.memory import cap_per_device
+    from gaitjax.signals import StopFlag
+    from gaitjax.versions import versions as _versions
+
+    if not spec.is_optimization:
+        raise UserError(f"{spec.path or '<spec>'}: has no [[free]] parameters to optimise "
+                        "(run it with 'gaitjax sweep')")
+    t_start = time.perf_counter()
+    o = spec.optimize
+    n = len(spec.free)
+    cap, gen0 = _capacity(spec, n)
+    pts = outer_points(spec)
+    f = store.open_optimization(out, spec, pts, cap, versions or _versions(), overwrite)
+    names = list(spec.free_names)
+    lo = np.array([fr.low for fr in spec.free])
+    hi = np.array([fr.high for fr in spec.free])
+    x0 = np.array([fr.init for fr in spec.free])
+    span = hi - lo
+    try:
+        if int(f.attrs["complete"]):
+            res = store.read_best(f, [lab for lab, _ in pts])
+            return OptimizeReport(out, o.method, o.metric, res, 0, 0, 0, 0, False,
+                                  time.perf_counter() - t_start, already_complete=True)
+        ev = get_evaluator(spec.robot, spec.gait, spec.duration, spec.settle)
+        was = store.read_stored(f)
+        done_rows, stored_x, stored_cost = was.done, was.x, was.cost
+        stored_metrics, hist_row, best_done = was.metrics, was.history_rows, was.best_done
+
+        counters = {"computed": 0, "replayed": 0, "evaluated": 0}
+        results: list = [None] * len(pts)  # every point gets its PointResult below
+        interrupted = False
+        bar = None
+        if progress and not verbose:
+            from tqdm.auto import tqdm
+
+            bar = tqdm(total=o.max_evals * len(pts), unit="rollout", desc=spec.name,
+                       file=sys.stderr, dynamic_ncols=True)
+        K = o.instances
+        budgets = [o.max_evals // K + (1 if i < o.max_evals % K else 0) for i in range(K)]
+        with StopFlag("the generation in flight") as stop:
+            # every point not finished by an earlier run, each with its K independent runs
+            live: list[_Point] = []
+            stored = store.read_best(f, [lab for lab, _ in pts]) if best_done.any() else []
+            for p, (label, point_vals) in enumerate(pts):
+                if best_done[p]:  # finished by an earlier run of this command
+                    results[p] = stored[p]
+                    if bar is not None:
+                        bar.update(min(o.max_evals, results[p].evals))
+                    continue
+                live.append(_Point(p, label, {**spec.fixed, **point_vals}, p * cap))
+            jobs: list[tuple[_Point, int]] = [(pt, i) for pt in live for i in range(K)]
+            # one compiled batch for every round: the first round's rows (all runs' first
+            # populations), at most the device's cap; larger rounds are cut into batches
+            batch = max(1, min(cap_per_device(jax.default_backend()),
+                               int(math.ceil(max(1, len(jobs)) * gen0 / 8) * 8)))
+            bev = BatchEvaluator(ev)
+            per_device = [max(1, math.ceil(batch / bev.n_devices))]  # halved on out-of-memory
+
+            def make_callback(pt: _Point, i: int):
+                def callback(info):
+                    pt.gen += 1
+                    if bar is not None:
+                        bar.set_postfix_str(f"{pt.label} gen {pt.gen} best {pt.best:.4g}",
+                                            refresh=False)
+                    elif verbose:
+                        run = f"run {i} " if K > 1 else ""
+                        print(f"gaitjax: {pt.label}: {run}restart {info.restart} gen "
+                              f"{info.generation + 1}: {info.evals} evals, best {o.metric} "
+                              f"{pt.best:.4g}, sigma {info.sigma:.3g}", file=sys.stderr,
+                              flush=True)
+                    return stop.stop
+                return callback
+
+            steps = []
+            for pt, i in jobs:
+                common = dict(bounds=(lo, hi), names=names, max_evals=budgets[i],
+                              timeout=o.timeout or math.inf, callback=make_callback(pt, i))
+                if o.method == "cmaes":
+                    steps.append(cmaes_steps(
+                        _start(x0, lo, span, i, o.restart_from), o.sigma0 * span,
+                        popsize=o.popsize or None,
+                        restarts=None if o.restarts == "none" else o.restarts,
+                        seed=instance_seed(spec.seed, pt.index, i),
+                        termination=Termination(max_generations=o.generations or None), **common))
+                else:
+                    x_i = _start(x0, lo, span, i, "random")(
+                        np.random.default_rng(instance_seed(spec.seed, pt.index, i)))
+                    steps.append(nelder_mead_steps(x_i, o.sigma0 * span, repeats=o.repeats,
+                                                   max_iterations=o.generations or None,
+                                                   **common))
+
+            def evaluate(pops, ids):
+                """One round: every running optimisation's population, in one batched rollout
+                (rows already stored by an earlier run are served from the file)."""
+                segs = []  # (job, first row, X, replayed); an empty population counts as stored
+                for X, j in zip(pops, ids):
+                    pt, i = jobs[j]
+                    X = np.asarray(X, dtype=np.float64)
+                    k = len(X)
+                    r = pt.row
+                    if r + k > pt.row0 + cap:
+                        raise RuntimeError("archive capacity exceeded")  # guarded by max_evals
+                    replay = bool(done_rows[r:r + k].all())
+                    if replay and not np.allclose(stored_x[r:r + k], X, rtol=1e-9, atol=1e-12):
+                        raise UserError(
+                            f"{out}: cannot resume: the optimiser's replay differs from the "
+                            f"stored run at evaluation {r - pt.row0} of point {pt.label!r} (other "
+                            "package versions?); use --overwrite to start again")
+                    segs.append((j, r, X, replay))
+                    pt.row = r + k
+                todo = [sg for sg in segs if not sg[3]]
+                if todo:
+                    Xs = np.concatenate([sg[2] for sg in todo])
+                    rows = np.concatenate([np.arange(sg[1], sg[1] + len(sg[2])) for sg in todo])
+                    base = {name: np.concatenate([np.full(len(sg[2]), jobs[sg[0]][0].base[name])
+                                                  for sg in todo])
+                            for name in live[0].base}
+                    flat = base | {name: Xs[:, j] for j, name in enumerate(names)}
+                    # keyed by archive row: a resumed run reproduces every rollout exactly
+                    try:
+                        done = bev.evaluate(bev.rows(flat, rollout_keys(spec.seed, rows)),
+                                            per_device[0])
+                    except OutOfMemory as e:
+                        raise UserError(f"{out}: {e}") from None
+                    mets_all, per_device[0] = done.metrics, done.per_device
+                    counters["computed"] += len(Xs)
+                    counters["evaluated"] += done.evaluated
+                computed_at = 0
+                out_costs = []
+                for j, r, X, replay in segs:
+                    pt, i = jobs[j]
+                    k = len(X)
+                    if replay:
+                        costs = stored_cost[r:r + k]
+                        mets = {m: v[r:r + k] for m, v in stored_metrics.items()}
+                        counters["replayed"] += k
+                    else:
+                        mets = {m: v[computed_at:computed_at + k] for m, v in mets_all.items()}
+                        computed_at += k
+                        c = np.asarray(mets[o.metric], dtype=np.float64)
+                        costs = np.where(np.isfinite(c), c, np.inf)
+                        store.write_rows(f, r, X, costs, pt.index, mets)
+                    pt.add(i, r, X, costs, mets)
+                    if bar is not None:
+                        bar.update(k)
+                    out_costs.append(ranking_costs(costs, mets, spec.duration))
+                return out_costs
+
+            runs = run_together(steps, evaluate)
+            for pt in live:
+                mine = [(i, runs[j]) for j, (q, i) in enumerate(jobs) if q is pt]
+                nrow = pt.row - pt.row0
+                if sum(len(r.archive.costs) for _, r in mine) != nrow:
+                    raise RuntimeError(f"archive rows of {pt.label!r} do not match the runs")
+                store.write_columns(f, pt.row0, archive_columns(pt, mine))
+                pr = pt.result(mine, list(stored_metrics))
+                results[pt.index] = pr
+                if stop.stop and any("callback" in r.stop for _, r in mine):
+                    interrupted = True  # rows are stored; history and best come with the resume
+                    continue
+                hist_row = store.write_history(f, hist_row, pt.index, history_columns(pt, mine))
+                store.write_best(f, pt.index, pr)
+                if verbose or bar is None:
+                    _say_point(pr, names, o.metric)
+        if bar is not None:
+            bar.close()
+            for pr in results:
+                _say_point(pr, names, o.metric)
+        if not interrupted and len(results) == len(pts):
+            f.attrs["complete"] = np.int8(1)
+        f.flush()
+        return OptimizeReport(out, o.method, o.metric, results, counters["computed"],
+                              counters["replayed"], counters["evaluated"], per_device[0] * bev.n_devices, interrupted,
+                              time.perf_counter() - t_start)
+    finally:
+        f.close()
+
+
+def _say_point(pr: PointResult, names, metric) -> None:
+    xs = ", ".join(f"{n}={v:.4g}" for n, v in zip(names, pr.x))
+    print(f"gaitjax: {pr.label}: best {metric} {pr.cost:.4g} at {xs} after {pr.evals} rollouts,"
+          f" {pr.generations} generations (stop: {', '.join(pr.stop) or '-'})", file=sys.stderr,
+          flush=True)
+
+
+#: how a failed rollout (cost inf) is ranked for the optimiser: after every finite cost, and
+#: among failed ones by how long the robot stayed upright, then by how far it went, so that a
+#: search started in a region of falls is led towards gaits that stand (the archive and the
+#: results keep the true cost, inf)
+FAIL_RANK = 1e12
+
+
+def ranking_costs(costs: np.ndarray, mets: dict, duration: float) -> np.ndarray:
+    """The costs the optimiser ranks: ``costs`` where finite, else ``FAIL_RANK`` plus a
+    penalty in [0, 2] for the share of the horizon spent fallen and the lack of progress."""
+    costs = np.asarray(costs, dtype=np.float64)
+    bad = ~np.isfinite(costs)
+    if not bad.any():
+        return costs
+    up = np.nan_to_num(np.asarray(mets.get("time_upright", np.zeros_like(costs)), float), nan=0.0)
+    dist = np.nan_to_num(np.asarray(mets.get("distance", np.zeros_like(costs)), float), nan=-1.0)
+    pen = (1.0 - np.clip(up / duration, 0.0, 1.0)) + 0.5 * (1.0 - np.tanh(np.clip(dist, -5, 5)))
+    return np.where(bad, FAIL_RANK * (1.0 + 0.1 * pen), costs)
+
+
+def _true_history(h, costs: np.ndarray):
+    """The driver's history with best / median / best_so_far recomputed from the true costs
+    (the driver saw the ranking costs)."""
+    ends = np.asarray(h.evals, dtype=np.int64)
+    starts = np.concatenate([[0], ends[:-1]])
+    best, med = [], []
+    for a, b in zip(starts, ends):
+        c = costs[a:b]
+        best.append(float(np.min(c)) if c.size else math.inf)
+        med.append(float(np.median(c)) if c.size else math.inf)
+    best = np.array(best)
+    return h._replace(best=best, median=np.array(med), best_so_far=np.minimum.accumulate(best))
+
+
+def _best_row(costs: np.ndarray):
+    c = np.asarray(costs, dtype=np.float64)
+    if not np.isfinite(c).any():
+        return None
+    return int(np.argmin(np.where(np.isfinite(c), c, np.inf)))
+
+
+def archive_columns(pt: _Point, mine) -> dict[str, np.ndarray]:
+    """Generation, restart and run index of each of the point's rows (the runs' rows
+    interleave, one segment per round)."""
+    nrow = pt.row - pt.row0
+    cols = {k: np.full(nrow, -1, np.int32) for k in ("generation", "restart", "instance")}
+    for i, r in mine:
+        idx = np.concatenate([np.arange(sg[1], sg[1] + len(sg[2])) for sg in pt.of_run(i)]
+                             + [np.zeros(0, np.int64)]) - pt.row0
+        cols["generation"][idx] = r.archive.generation
+        cols["restart"][idx] = r.archive.restart
+        cols["instance"][idx] = i
+    return cols
+
+
+def history_columns(pt: _Point, mine) -> dict[str, np.ndarray]:
+    """One row per generation of every run of the point, in evaluation order; ``evals`` counts
+    the point's rollouts (all runs) up to that generation, ``best_so_far`` is the point's."""
+    parts = []
+    for i, r in mine:
+        segs = pt.of_run(i)
+        costs = np.concatenate([sg[3] for sg in segs] + [np.zeros(0)])
+        evals = np.array([sg[1] + len(sg[2]) - pt.row0 for sg in segs], dtype=np.int64)
+        parts.append((i, _true_history(r.history, costs), evals))
+    inst = np.concatenate([np.full(len(h.evals), i) for i, h, _ in parts])
+    evals = np.concatenate([e for _, _, e in parts])
+    order = np.lexsort((inst, evals))
+    cat = {k: np.concatenate([np.asarray(getattr(h, k)) for _, h, _ in parts])[order]
+           for k in ("restart", "generation", "popsize", "best", "median", "sigma", "mean")}
+    cols = {"evals": evals[order], "instance": inst[order]}
+    cols |= {k: cat[k].astype(np.int64) for k in ("restart", "generation", "popsize")}
+    cols |= {"best": cat["best"], "median": cat["median"],
+             "best_so_far": np.minimum.accumulate(cat["best"]), "sigma": cat["sigma"],
+             "mean": cat["mean"]}
+    return cols
