@@ -279,7 +279,9 @@ class Setup:
                 m.opt.ls_iterations = int(args.ls_iterations)
             self.ev = R.Evaluator(robot, get_gait("ellipse", robot), float(args.duration), float(args.settle))
         else:
-            self.ev = R.get_evaluator("minitaur", "ellipse", float(args.duration), float(args.settle))
+            from gaitjax.registry import get_evaluator
+
+            self.ev = get_evaluator("minitaur", "ellipse", float(args.duration), float(args.settle))
         m = self.ev.robot.mj_model
         self.solver = {"iterations": int(m.opt.iterations), "ls_iterations": int(m.opt.ls_iterations)}
         self.bare_ctrl = args.bare_ctrl

@@ -42,6 +42,8 @@ def __getattr__(name):  # PEP 562: the heavy JAX modules load on first use, not 
 
     if name in ("rollout", "robots", "gaits", "metrics", "registry", "viz", "optim"):
         return importlib.import_module(f"gaitjax.{name}")
-    if name in ("get_evaluator", "Evaluator", "rollout_keys"):
+    if name in ("Evaluator", "rollout_keys"):
         return getattr(importlib.import_module("gaitjax.rollout"), name)
+    if name == "get_evaluator":
+        return importlib.import_module("gaitjax.registry").get_evaluator
     raise AttributeError(f"module 'gaitjax' has no attribute {name!r}")

@@ -184,7 +184,7 @@ def run_refine(spec: Spec, out: str, *, start: str | None = None, steps: int = 2
     """Refine every outer point of an optimisation spec; write ``out`` (HDF5)."""
     from gaitjax.optimize.run import outer_points
     from gaitjax.store.optimization import load_optimization, match_point
-    from gaitjax.rollout import get_evaluator
+    from gaitjax.registry import get_evaluator
     from gaitjax.versions import versions
 
     if not spec.is_optimization:

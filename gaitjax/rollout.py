@@ -273,23 +273,6 @@ def rollout_keys(seed: int, indices) -> jax.Array:
     return jax.vmap(lambda i: jax.random.fold_in(base, i))(idx)
 
 
-def metrics_for(robot: str) -> tuple:
-    """The metrics (``MetricSpec``) the rollout of the robot registered as ``robot`` returns."""
-    from gaitjax.robots import get_robot
-
-    return metric_specs(get_robot(robot))
-
-
-@functools.lru_cache(maxsize=16)
-def get_evaluator(robot: str, gait: str, duration: float, settle: float) -> Evaluator:
-    """A shared :class:`Evaluator`, so that one process compiles each configuration once."""
-    from gaitjax.gaits import get_gait
-    from gaitjax.robots import get_robot
-
-    r = get_robot(robot)
-    return Evaluator(r, get_gait(gait, r), duration, settle)
-
-
 class _RolloutModule(types.ModuleType):
     """``gaitjax.rollout`` is this module and, called, the function :func:`rollout` itself:
     ``gaitjax.rollout(robot, gait, params, key, n_steps=..., n_settle=...)``."""

@@ -20,7 +20,7 @@ TROT = {"ellipse.period": 0.33, "ellipse.symmetry": 1.0, "ellipse.lag": np.pi,
 
 @pytest.fixture(scope="session")
 def evaluator():
-    from gaitjax.rollout import get_evaluator
+    from gaitjax.registry import get_evaluator
 
     return get_evaluator("minitaur", "ellipse", DURATION, SETTLE)
 

@@ -23,7 +23,7 @@ ROWS = [
 
 @pytest.fixture(scope="module")
 def results():
-    from gaitjax.rollout import get_evaluator
+    from gaitjax.registry import get_evaluator
 
     ev = get_evaluator("biped", "sbg", DURATION, 0.5)
     defaults = ev.param_set.defaults()
@@ -67,7 +67,7 @@ def test_supplemented_energy_is_positive_and_finite(results):
 
 def test_a_sweep_stores_the_walk_metrics(tmp_path):
     """gaitjax sweep stores every metric the robot's rollout returns, the walk's included."""
-    from gaitjax.rollout import metrics_for
+    from gaitjax.registry import metrics_for
     from gaitjax.metrics.biped import WALK_METRICS
 
     names = [m.name for m in metrics_for("biped")]

@@ -245,7 +245,8 @@ def test_shipped_spec_sweeps_quad3_and_writes_the_heat_map(swept):
 
 @pytest.fixture(scope="module")
 def stand_and_trot(swept):
-    from gaitjax.rollout import get_evaluator, rollout_keys
+    from gaitjax.rollout import rollout_keys
+    from gaitjax.registry import get_evaluator
 
     ev = get_evaluator(str(SPEC.parent.joinpath("..", "models", "examples", "quad3.toml").resolve()),
                        "ellipse", DURATION, SETTLE)

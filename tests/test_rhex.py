@@ -40,7 +40,7 @@ def rhex():
 
 @pytest.fixture(scope="module")
 def evaluator():
-    from gaitjax.rollout import get_evaluator
+    from gaitjax.registry import get_evaluator
 
     return get_evaluator("rhex", "clock", DURATION, SETTLE)
 

@@ -37,7 +37,7 @@ def rise():
 
 @pytest.fixture(scope="module")
 def evaluator():
-    from gaitjax.rollout import get_evaluator
+    from gaitjax.registry import get_evaluator
 
     return get_evaluator("rise", "offsets", DURATION, SETTLE)
 

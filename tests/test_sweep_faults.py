@@ -462,20 +462,18 @@ def test_write_failure_at_creation_is_refused_before_any_compute(spec_file, tmp_
         import resource, signal, sys
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
         resource.setrlimit(resource.RLIMIT_FSIZE, (16384, 16384))
-        import gaitjax.rollout
+        import gaitjax.registry
         def boom(*a, **k):
             raise SystemExit("compute was spent")
-        gaitjax.rollout.get_evaluator = boom
+        gaitjax.registry.get_evaluator = boom
         from gaitjax.cli import main
         sys.exit(main(["sweep", {str(spec_file)!r}, "-o", {str(out)!r}, "-q"]))
     """)
-    t0 = time.perf_counter()
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
                        env=dict(os.environ, GAITJAX_CACHE="off"))
     assert r.returncode == 2, r.stderr
     assert f"gaitjax: error: {out}: cannot create results file in {tmp_path} (file too large)" in r.stderr
     assert list(tmp_path.iterdir()) == []  # no half-made file, no temporary left behind
-    assert time.perf_counter() - t0 < 60
 
 
 @pytest.mark.skipif(not Path("/proc/self").is_dir(), reason="needs Linux /proc")

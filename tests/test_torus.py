@@ -115,7 +115,7 @@ def test_not_a_clock_gait_is_refused_in_one_line(capsys):
 # ---- recorded RHex walks ------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def evaluator():
-    from gaitjax.rollout import get_evaluator
+    from gaitjax.registry import get_evaluator
 
     return get_evaluator("rhex", "clock", DURATION, SETTLE)
 

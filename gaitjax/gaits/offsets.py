@@ -57,7 +57,6 @@ parameter ``offsets.*``.
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import jax

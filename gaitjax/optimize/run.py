@@ -172,7 +172,8 @@ def run_optimize(spec: Spec, out: str, *, overwrite: bool = False, progress: boo
 
     from gaitjax.batch import BatchEvaluator, OutOfMemory
     from gaitjax.optim import Termination, cmaes_steps, nelder_mead_steps, run_together
-    from gaitjax.rollout import get_evaluator, rollout_keys
+    from gaitjax.rollout import rollout_keys
+    from gaitjax.registry import get_evaluator
     from gaitjax.sweep.memory import cap_per_device
     from gaitjax.signals import StopFlag
     from gaitjax.versions import versions as _versions

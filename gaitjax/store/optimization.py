@@ -56,7 +56,7 @@ class PointResult:
 
 def _metrics(spec: Spec):
     """What each rollout of the spec's robot returns (a robot's own rollout may add metrics)."""
-    from gaitjax.rollout import metrics_for
+    from gaitjax.registry import metrics_for
 
     return metrics_for(spec.robot)
 

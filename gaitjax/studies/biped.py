@@ -64,7 +64,7 @@ PAPER_TABLE3 = {"static": (16, 20.0, 19.4, 0.0250, 0.0258), "mpg": (7, 7.00, 19.
 
 
 def evaluator(duration: float = DURATION):
-    from gaitjax.rollout import get_evaluator
+    from gaitjax.registry import get_evaluator
 
     return get_evaluator("biped", "sbg", float(duration), SETTLE)
 
@@ -152,8 +152,6 @@ def write_group(h5, name, res, labels, summary, label_names=None, attrs=None):
     condition (``label``, ``"/".join`` of the label tuple, and one coordinate per ``label_names``
     entry) and ``trial`` (the trial's index within its condition) as coordinates, metric units and
     descriptions; the rows' parameters in the subgroup ``params`` (its own ``row``)."""
-    import json
-
     from gaitjax.registry import REGISTRY
     from gaitjax.robots.biped import BIPED
     from gaitjax.rollout import metric_specs

@@ -87,7 +87,8 @@ def run(*, trials: int = 32, duration: float = 8.0, settle: float = 2.0, seed: i
         k_p: float = 0.005, log=print):
     """Run the study; returns {wall_deg: {controller: {"metrics", "extras", "stats"}}, ...}."""
     from gaitjax.batch import BatchEvaluator
-    from gaitjax.rollout import get_evaluator, rollout_keys
+    from gaitjax.rollout import rollout_keys
+    from gaitjax.registry import get_evaluator
     from gaitjax.metrics.rise import profile_stats
 
     if trials < 1:
@@ -174,7 +175,7 @@ def write_h5(path: str, results) -> None:
     ``profile`` (``leg`` 1-6, ``phase`` bin centres in turns, ``force`` bin centres in N for
     ``hist``), ``metrics`` and ``params`` (``trial``), ``trials`` (``trial``, ``leg``)."""
     from gaitjax.registry import REGISTRY
-    from gaitjax.rollout import metrics_for
+    from gaitjax.registry import metrics_for
     from gaitjax.metrics.rise import FORCE_BIN, FORCE_RANGE, N_PHASE, force_edges
 
     metric_specs = {m.name: m for m in metrics_for("rise")}

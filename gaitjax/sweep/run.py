@@ -185,9 +185,8 @@ def run_sweep(spec: Spec, out: str, *, chunk: int | None = None, overwrite: bool
       UserError: a bad output path, file or spec (before anything is compiled), or a write that
         fails (the rollouts marked done are kept).
     """
-    import jax
-
-    from gaitjax.rollout import get_evaluator, metrics_for, rollout_keys
+    from gaitjax.rollout import rollout_keys
+    from gaitjax.registry import get_evaluator, metrics_for
     from gaitjax.versions import versions as _versions
 
     if chunk is not None and chunk < 1:

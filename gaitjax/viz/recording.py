@@ -82,7 +82,8 @@ def point_params(spec, at: dict[str, str]) -> dict[str, float]:
 
 def record(spec, at: dict[str, str], batch: int = 1) -> Recording:
     """Record the rollout of ``spec`` at ``at`` (its trajectory and metrics)."""
-    from gaitjax.rollout import get_evaluator, rollout_keys
+    from gaitjax.rollout import rollout_keys
+    from gaitjax.registry import get_evaluator
 
     vals = point_params(spec, at)
     ev = get_evaluator(spec.robot, spec.gait, spec.duration, spec.settle)
