@@ -10,6 +10,7 @@
     gaitjax plot OUT.h5 [-o PNG] [--metric cot] [--x NAME] [--y NAME] [--heatmap GRID.h5]
     gaitjax info OUT.h5
     gaitjax regions OUT.h5 [--factor 2]
+    gaitjax study rise|biped [OPTIONS]       (gaitjax study NAME --help)
     gaitjax check SPEC.toml
     gaitjax params [ROBOT [GAIT]]
 
@@ -21,23 +22,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 from pathlib import Path
 
-from gaitjax.cache import enable_compile_cache
-from gaitjax.errors import UserError
+from gaitjax.errors import EXIT_USER_ERROR, OneLineParser, UserError
+from gaitjax.runtime import enable_compile_cache, quiet_jax_logs
 
-EXIT_USER_ERROR = 2
 EXIT_INTERRUPTED = 130
-
-
-def _quiet_jax_logs():
-    # MJX prints a warning on import when the optional Warp backend is absent; it is harmless.
-    os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "2")
-    import logging
-
-    logging.getLogger("jax._src.xla_bridge").setLevel(logging.ERROR)
 
 
 def _load(spec_path: str):
@@ -59,7 +50,7 @@ def cmd_sweep(a) -> int:
     if a.seed is not None:
         spec = spec.with_seed(a.seed)
     out = a.output or f"{spec.name}.h5"
-    _quiet_jax_logs()
+    quiet_jax_logs()
     enable_compile_cache()
     import jax
 
@@ -113,7 +104,7 @@ def cmd_optimize(a) -> int:
     if changes:
         spec = spec.with_optimize(**changes)
     out = a.output or f"{spec.name}.h5"
-    _quiet_jax_logs()
+    quiet_jax_logs()
     enable_compile_cache()
     from gaitjax.optimize import outer_points, run_optimize
 
@@ -151,7 +142,7 @@ def cmd_refine(a) -> int:
     if a.start and not Path(a.start).is_file():
         raise UserError(f"{a.start}: no such file")
     out = a.output or f"{spec.name}_refined.h5"
-    _quiet_jax_logs()
+    quiet_jax_logs()
     enable_compile_cache()
     from gaitjax.refine import run_refine, summary_lines
 
@@ -174,7 +165,7 @@ def cmd_diagram(a) -> int:
     if a.torus:
         require_clock_gait(spec.gait)  # before any compile
     out = a.output or f"{spec.name}_{'torus' if a.torus else 'footfalls'}.png"
-    _quiet_jax_logs()
+    quiet_jax_logs()
     rec = record(spec, at)
     from gaitjax.plot import save_png
 
@@ -191,7 +182,7 @@ def cmd_render(a) -> int:
     out = a.output or f"{spec.name}.mp4"
     if a.fps <= 0 or a.width < 16 or a.height < 16:
         raise UserError("--fps must be > 0 and --width/--height at least 16")
-    _quiet_jax_logs()
+    quiet_jax_logs()
     rec = record(spec, at)
     frames, fps = render_frames(rec, fps=a.fps, width=a.width, height=a.height,
                                 distance=a.distance)
@@ -279,6 +270,14 @@ def cmd_regions(a) -> int:
     return 0
 
 
+def cmd_study(a) -> int:
+    import importlib
+
+    from gaitjax.studies import STUDIES
+
+    return importlib.import_module(STUDIES[a.name][0]).main(a.args, prog=f"gaitjax study {a.name}")
+
+
 def cmd_check(a) -> int:
     spec = _load(a.spec)
     what = "outer grid" if spec.is_optimization else "grid"
@@ -319,14 +318,9 @@ def cmd_params(a) -> int:
     return 0
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):  # one line, status 2, as for every user mistake
-        self.exit(EXIT_USER_ERROR, f"gaitjax: error: {message} (see gaitjax --help)\n")
-
-
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="gaitjax", description="Batched MJX parameter sweeps of legged-robot gaits.")
-    sub = p.add_subparsers(dest="cmd", required=True, parser_class=_Parser)
+    p = OneLineParser(prog="gaitjax", description="Batched MJX parameter sweeps of legged-robot gaits.")
+    sub = p.add_subparsers(dest="cmd", required=True, parser_class=OneLineParser)
 
     s = sub.add_parser("sweep", help="evaluate a sweep spec's grid and write an HDF5 file")
     s.add_argument("spec", help="sweep spec (TOML)")
@@ -417,6 +411,15 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--factor", type=float, default=2.0, help="region: within this factor of the panel minimum")
     s.add_argument("--min-size", type=int, default=1, help="ignore regions of fewer cells")
     s.set_defaults(func=cmd_regions)
+
+    from gaitjax.studies import STUDIES
+
+    s = sub.add_parser("study", help="run one of the papers' studies (gaitjax study NAME --help)",
+                       description="Run a paper's study; its options follow NAME (gaitjax study NAME --help). "
+                       + "; ".join(f"{k}: {v[1]}" for k, v in STUDIES.items()))
+    s.add_argument("name", choices=sorted(STUDIES), help="the study")
+    s.add_argument("args", nargs=argparse.REMAINDER, help="the study's options")
+    s.set_defaults(func=cmd_study)
 
     s = sub.add_parser("check", help="validate a sweep spec without running it")
     s.add_argument("spec")

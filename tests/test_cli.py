@@ -207,3 +207,21 @@ def test_seed_override_is_an_independent_repeat(swept, tmp_path):
     assert r.returncode == 2 and "Traceback" not in r.stderr and "seed" in r.stderr
     r = gaitjax("sweep", swept["spec"], "-o", str(tmp_path / "x.h5"), "--seed", "-1")
     assert r.returncode == 2 and "--seed" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_study_command_runs_the_studies_with_one_line_errors(capsys):
+    """gaitjax study NAME hands its options to the study; mistakes are one line, status 2."""
+    from gaitjax.cli import main
+
+    assert main(["study", "biped", "-o", "biped.h5", "--trials", "0"]) == 2
+    assert main(["study", "rise", "--trials", "0", "-o", "/nonexistent/x.h5"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and all(e.startswith("gaitjax: error: ") for e in err)
+    with pytest.raises(SystemExit) as e:
+        main(["study", "nope"])
+    assert e.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "invalid choice: 'nope'" in err[0]
+    with pytest.raises(SystemExit) as e:
+        main(["study", "rise", "--bogus"])
+    assert e.value.code == 2 and "gaitjax study rise --help" in capsys.readouterr().err

@@ -7,13 +7,11 @@ subprocesses sharing one persistent compilation cache (the first compiles, the o
 """
 
 import errno
-import json
 import os
 import signal
 import subprocess
 import sys
 import textwrap
-import time
 from pathlib import Path
 
 import h5py

@@ -27,21 +27,20 @@ The file is netCDF-4 (HDF5 dimension scales), so each group opens with
 - ``traces``: the recorded walks over (``course``, ``time``, ...), the walks' metrics per course
   and the selector's thresholds in attributes (see :func:`write_traces`).
 
-Run: ``python -m gaitjax.studies.biped -o biped.h5 --png biped`` (``--trials``, ``--duration``,
+Run: ``gaitjax study biped -o biped.h5 --png biped`` (``--trials``, ``--duration``,
 ``--only``); ``--only traces --duration 8`` records the two selector walks alone, in a minute on
 a CPU.
 """
 
 from __future__ import annotations
 
-import argparse
 import math
 import os
 import sys
 
 import numpy as np
 
-from gaitjax.errors import UserError
+from gaitjax.errors import OneLineParser, UserError
 
 CHUNK = 60  #: rollouts per batched evaluation (CPU MJX batches stay <= 64)
 DURATION = 22.0  #: s per rollout: 10 static steps (2 s each) after the start, and the stop
@@ -378,8 +377,8 @@ def check_args(a) -> None:
         raise UserError(f"{a.out}: no such directory {folder}")
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m gaitjax.studies.biped", description=__doc__.split("\n")[0])
+def main(argv=None, prog: str = "gaitjax study biped") -> int:
+    ap = OneLineParser(prog=prog, description=__doc__.split("\n")[0])
     ap.add_argument("-o", "--out", required=True, help="HDF5 results file")
     ap.add_argument("--png", default=None, help="prefix of the PNG figures")
     ap.add_argument("--trials", type=int, default=20, help="randomised trials per condition")
@@ -391,9 +390,12 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     try:
         check_args(a)
+        from gaitjax.runtime import setup
+
+        setup()  # as the gaitjax command does: quiet logs, GAITJAX_CACHE (default ~/.cache/gaitjax)
         _run(a)
     except UserError as e:
-        print(f"gaitjax: {e}", file=sys.stderr)
+        print(f"gaitjax: error: {e}", file=sys.stderr)
         return 2
     return 0
 

@@ -1,6 +1,6 @@
 """RiSE seed, section V: the feedforward pentapedal gait against the feedback behaviour.
 
-Run ``python -m gaitjax.studies.rise -o rise.h5 --plot rise.png``. For each wall angle (75 deg,
+Run ``gaitjax study rise -o rise.h5 --plot rise.png``. For each wall angle (75 deg,
 the seed's test wall, and vertical), ``--trials`` randomised trials of each controller run as one
 batched evaluation (2 x trials rollouts): trial i of the feedforward gait and trial i of the
 feedback behaviour climb the same surface, with friction drawn from ``FRICTION`` and grip
@@ -28,7 +28,6 @@ The file is netCDF-4 (HDF5 dimension scales, see :func:`write_h5`): each group o
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys
@@ -37,7 +36,7 @@ import time
 import numpy as np
 
 from gaitjax.store import netcdf
-from gaitjax.errors import UserError
+from gaitjax.errors import OneLineParser, UserError
 
 #: friction and grip strength (load limit, N) ranges of the randomised trials
 FRICTION = (0.8, 1.2)
@@ -312,8 +311,8 @@ def report(results) -> str:
     return "\n".join(lines)
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m gaitjax.studies.rise", description=__doc__.splitlines()[0])
+def main(argv=None, prog: str = "gaitjax study rise") -> int:
+    ap = OneLineParser(prog=prog, description=__doc__.splitlines()[0])
     ap.add_argument("-o", "--output", default="rise.h5", help="HDF5 results file")
     ap.add_argument("--plot", default=None, help="PNG of the force profiles (Figs. 8-9)")
     ap.add_argument("--trials", type=int, default=32, help="randomised trials per controller")
@@ -331,15 +330,15 @@ def main(argv=None) -> int:
         if not walls or any(not 0.0 <= x <= 100.0 for x in walls):
             raise UserError(f"--walls: angles must lie in [0, 100] degrees, got {a.walls!r}")
     except ValueError:
-        print(f"gaitjax: --walls: expected numbers like 75,90, got {a.walls!r}", file=sys.stderr)
+        print(f"gaitjax: error: --walls: expected numbers like 75,90, got {a.walls!r}", file=sys.stderr)
         return 2
     if a.trials < 1 or not 0 < a.settle < a.duration:
-        print(f"gaitjax: need --trials >= 1 and 0 < --settle < --duration, got {a.trials}, {a.settle:g}, "
+        print(f"gaitjax: error: need --trials >= 1 and 0 < --settle < --duration, got {a.trials}, {a.settle:g}, "
               f"{a.duration:g}", file=sys.stderr)
         return 2
-    from gaitjax.cache import enable_compile_cache
+    from gaitjax.runtime import setup
 
-    enable_compile_cache()  # as the gaitjax command does: GAITJAX_CACHE, default ~/.cache/gaitjax
+    setup()  # as the gaitjax command does: quiet logs, GAITJAX_CACHE (default ~/.cache/gaitjax)
     try:
         res = run(trials=a.trials, duration=a.duration, settle=a.settle, seed=a.seed, walls_deg=walls,
                   rate=a.rate, k_c=a.k_c, law=a.law, k_p=a.k_p, log=lambda s: print(s, file=sys.stderr, flush=True))
@@ -347,7 +346,7 @@ def main(argv=None) -> int:
         if a.plot:
             plot(a.plot, res)
     except UserError as e:
-        print(f"gaitjax: {e}", file=sys.stderr)
+        print(f"gaitjax: error: {e}", file=sys.stderr)
         return 2
     print(report(res))
     print(f"wrote {a.output}" + (f" and {a.plot}" if a.plot else ""))
