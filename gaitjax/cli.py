@@ -55,7 +55,7 @@ def cmd_sweep(a) -> int:
     import jax
 
     from gaitjax.sweep.memory import fmt_bytes
-    from gaitjax.sweep.run import run_sweep
+    from gaitjax.runner import run_sweep
 
     lead = jax.process_index() == 0
     say = (lambda msg: print(msg, file=sys.stderr, flush=True)) if lead else (lambda msg: None)

@@ -115,7 +115,7 @@ def test_interrupted_sweep_resumes_to_the_same_numbers(swept, evaluator):
     import h5py
 
     from gaitjax.registry import REGISTRY
-    from gaitjax.sweep.run import run_sweep
+    from gaitjax.runner import run_sweep
     from gaitjax.sweep.spec import load_spec
 
     spec = load_spec(swept["spec"], REGISTRY)

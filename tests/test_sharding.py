@@ -49,7 +49,7 @@ DRIVER = textwrap.dedent("""
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory, evaluator):
-    from gaitjax.sweep.run import run_sweep
+    from gaitjax.runner import run_sweep
 
     d = tmp_path_factory.mktemp("sharding")
     spec = d / "faults.toml"

@@ -79,7 +79,7 @@ def spec_file(tmp_path_factory):
 @pytest.fixture(scope="module")
 def reference(spec_file, evaluator):
     """The sweep run straight through, in process (chunks of BATCH)."""
-    from gaitjax.sweep.run import run_sweep
+    from gaitjax.runner import run_sweep
 
     out = spec_file.parent / "reference.h5"
     rep = run_sweep(load(), str(out), chunk=BATCH, progress=False)
@@ -167,7 +167,7 @@ def test_sigkill_at_several_points_then_resume_is_bit_identical(spec_file, refer
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_signal_stops_after_the_chunk_in_flight_and_resumes(spec_file, reference, tmp_path,
                                                            capsys, sig):
-    from gaitjax.sweep.run import run_sweep
+    from gaitjax.runner import run_sweep
 
     out = str(tmp_path / "signalled.h5")
 
@@ -351,7 +351,7 @@ def test_nan_rollout_is_flagged_and_the_sweep_goes_on(spec_file, reference, tmp_
 @pytest.fixture(scope="module")
 def partial(spec_file, evaluator):
     """A sweep stopped after its first chunk."""
-    from gaitjax.sweep.run import run_sweep
+    from gaitjax.runner import run_sweep
 
     out = spec_file.parent / "partial.h5"
 

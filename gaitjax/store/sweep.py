@@ -67,7 +67,7 @@ RUN_ATTRS = ("chunk", "chunk_per_device", "n_devices", "device_kind", "bytes_per
 DISK_MARGIN = 1 << 20
 
 #: Test hook: called inside :meth:`SweepStore.write` after the metrics are flushed and before the
-#: rollouts are marked done (``gaitjax.sweep.run`` sets it from ``GAITJAX_TEST_KILL``).
+#: rollouts are marked done (``gaitjax.runner`` sets it from ``GAITJAX_TEST_KILL``).
 between_flushes = None
 
 

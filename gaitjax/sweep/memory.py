@@ -15,7 +15,7 @@ kernels each wait in ParallelBatchMap for work queued behind the other on the sa
 device_count``): 2 devices of 64 deadlock as one of 128 does, so the CPU cap is split over them.
 
 A chunk that still runs out of memory when it runs is split (see :func:`is_oom`, and
-``gaitjax.sweep.run``): never a crash that loses the sweep.
+``gaitjax.runner``): never a crash that loses the sweep.
 """
 
 from __future__ import annotations
