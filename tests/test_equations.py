@@ -29,7 +29,7 @@ LETTER_TAG = re.compile(r"\(([A-Z])(\d+)\)(?:-\(([A-Z])(\d+)\))?")
 ANY_EQ = re.compile(r"(?i)\beqs?\.\s*\(?")
 #: files outside this table's reach that still carry untagged references (path: count); the
 #: count may only go down, and a file must leave the list once it is clean
-KNOWN_UNTAGGED = {"gaitjax/studies/rise.py": 10}
+KNOWN_UNTAGGED: dict[str, int] = {}
 
 
 def _expand_numbers(text: str) -> set[int]:

@@ -214,7 +214,7 @@ def _oom():
 def test_out_of_memory_chunk_is_split_and_retried(spec_file, reference, tmp_path, monkeypatch,
                                                  capsys, evaluator):
     from gaitjax.batch import BatchEvaluator
-    from gaitjax.sweep import run as run_mod
+    from gaitjax import runner as run_mod
 
     real = BatchEvaluator.evaluate_chunk
     calls = []
@@ -241,7 +241,7 @@ def test_out_of_memory_at_one_rollout_per_device_is_a_clear_error(spec_file, tmp
                                                                   monkeypatch, evaluator):
     from gaitjax.batch import BatchEvaluator
     from gaitjax.errors import UserError
-    from gaitjax.sweep import run as run_mod
+    from gaitjax import runner as run_mod
 
     def evaluate(self, rows, idx, per_device):
         raise _oom()
@@ -314,7 +314,7 @@ def test_free_memory_from_device_memory_stats():
 def test_nan_rollout_is_flagged_and_the_sweep_goes_on(spec_file, reference, tmp_path, monkeypatch,
                                                      evaluator):
     from gaitjax.batch import BatchEvaluator
-    from gaitjax.sweep import run as run_mod
+    from gaitjax import runner as run_mod
 
     real = BatchEvaluator.evaluate_chunk
     seen = []

@@ -10,8 +10,8 @@ tear out, ``rise.load_limit``); the force pulling a gripping foot onto the wall 
 
 - feedforward: the pentapod of ``offsets.rho*``, constant offsets (r = k_p = k_c = 0);
 - feedback: the same leg function and starting pentapod, with the deadband force balancing of
-  eq. (11) (rate ``--rate``) and the cosine gait regulation gated to flight, eq. (15)
-  (gain ``--k-c``): eq. (5).
+  RiSE eq. (11) (rate ``--rate``) and the cosine gait regulation gated to flight, RiSE eq. (15)
+  (gain ``--k-c``): RiSE eq. (5).
 
 Force profiles by leg phase (Figs. 8-9) are pooled over each controller's trials from the
 rollouts' on-line histograms (:mod:`gaitjax.metrics.rise`): mean, quartiles and Tukey bounds
@@ -55,8 +55,8 @@ def conditions(n_trials: int, seed: int) -> dict[str, np.ndarray]:
 def batch(cond, wall: float, rate: float, k_c: float, law: str = "deadband", k_p: float = 0.0
           ) -> dict[str, np.ndarray]:
     """Flat parameters (2 n,) of one batched evaluation: n feedforward then n feedback trials.
-    The feedback uses the deadband law, eq. (11), at ``rate``, or the proportional law,
-    eqs. (9)-(10), with gain ``k_p``."""
+    The feedback uses the deadband law, RiSE eq. (11), at ``rate``, or the proportional law,
+    RiSE eqs. (9)-(10), with gain ``k_p``."""
     from gaitjax.gaits.offsets import LAWS
 
     if law not in LAWS:
@@ -320,10 +320,10 @@ def main(argv=None, prog: str = "gaitjax study rise") -> int:
     ap.add_argument("--settle", type=float, default=2.0, help="start of the metrics window (s)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--walls", default="75,90", help="wall angles in degrees, comma separated")
-    ap.add_argument("--rate", type=float, default=0.05, help="deadband rate r of eq. (11), turn/s")
-    ap.add_argument("--law", default="deadband", help="force-balancing law: deadband (eq. 11) or proportional (eqs. 9-10)")
-    ap.add_argument("--k-p", type=float, default=0.005, help="gain of the proportional law, eq. (10), turn/(N s)")
-    ap.add_argument("--k-c", type=float, default=1.0, help="gain of the cosine network, eq. (15), turn/s")
+    ap.add_argument("--rate", type=float, default=0.05, help="deadband rate r of RiSE eq. (11), turn/s")
+    ap.add_argument("--law", default="deadband", help="force-balancing law: deadband (RiSE eq. (11)) or proportional (RiSE eqs. (9)-(10))")
+    ap.add_argument("--k-p", type=float, default=0.005, help="gain of the proportional law, RiSE eq. (10), turn/(N s)")
+    ap.add_argument("--k-c", type=float, default=1.0, help="gain of the cosine network, RiSE eq. (15), turn/s")
     a = ap.parse_args(argv)
     try:
         walls = tuple(float(x) for x in a.walls.split(",") if x.strip())
