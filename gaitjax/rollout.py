@@ -219,16 +219,10 @@ class Evaluator:
 
     # ---- host-side API ----------------------------------------------------------------
     def full_params(self, flat: Mapping[str, object], batch: int) -> dict:
-        """Nested parameter pytree of (batch,) arrays; unknown names raise KeyError."""
-        unknown = set(flat) - set(self.param_set.names)
-        if unknown:
-            raise KeyError(f"unknown parameters {sorted(unknown)}")
-        dtype = self.dtype
-        full = {}
-        for spec in self.param_set.specs:
-            v = flat.get(spec.name, spec.default_number)
-            full[spec.name] = jnp.broadcast_to(jnp.asarray(v, dtype), (batch,))
-        return nest(full)
+        """Nested parameter pytree of (batch,) arrays, defaults filled by
+        :meth:`ParamSet.fill <gaitjax.params.ParamSet.fill>`; unknown names raise KeyError."""
+        filled = self.param_set.fill(flat, self.dtype)
+        return nest({k: jnp.broadcast_to(jnp.asarray(v), (batch,)) for k, v in filled.items()})
 
     def evaluate(self, flat: Mapping[str, object], keys) -> dict[str, np.ndarray]:
         """Metrics (B,) of a batch of rollouts, as numpy arrays (blocks until done)."""

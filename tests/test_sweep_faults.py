@@ -372,12 +372,12 @@ def _sweep_cli(capsys, *args):
 
 
 def _no_compute(monkeypatch):
-    import gaitjax.rollout
+    import gaitjax.registry
 
     def boom(*a, **k):
         raise AssertionError("an evaluator was requested: compute would have been spent")
 
-    monkeypatch.setattr(gaitjax.rollout, "get_evaluator", boom)
+    monkeypatch.setattr(gaitjax.registry, "get_evaluator", boom)
 
 
 @pytest.mark.parametrize("damage", ["truncated", "garbage", "done-without-metrics"])
