@@ -61,20 +61,18 @@ def scale(g, name: str, values, **attrs):
 def variable(g, name: str, data, dims, compression=None, **attrs):
     """A dataset ``name`` in group ``g`` with its dimensions attached to the scales ``dims``
     (attributes whose value is None are left out)."""
-    d = dataset(g, name, data, compression)
-    if d.shape != tuple(s.shape[0] for s in dims):
-        raise ValueError(f"{g.name}/{name}: shape {d.shape} does not match its dimensions "
-                         f"{[s.name for s in dims]}")
-    for i, s in enumerate(dims):
-        d.dims[i].attach_scale(s)
-    set_attrs(d, attrs)
-    return d
+    return _attached(g, name, dataset(g, name, data, compression), dims, attrs)
 
 
 def empty(g, name: str, shape, dtype, fill, dims, **attrs):
     """A preallocated dataset ``name`` of ``shape`` filled with ``fill``, its dimensions attached
     to the scales ``dims`` (storage allocated now, so later writes change raw data only)."""
-    d = g.create_dataset(name, shape=tuple(shape), dtype=dtype, fillvalue=fill)
+    return _attached(g, name, g.create_dataset(name, shape=tuple(shape), dtype=dtype, fillvalue=fill),
+                     dims, attrs)
+
+
+def _attached(g, name: str, d, dims, attrs):
+    """``d`` with its dimensions attached to the scales ``dims`` (checked) and its attributes."""
     if d.shape != tuple(s.shape[0] for s in dims):
         raise ValueError(f"{g.name}/{name}: shape {d.shape} does not match its dimensions "
                          f"{[s.name for s in dims]}")
