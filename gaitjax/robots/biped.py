@@ -31,6 +31,18 @@ simulated sensors inside the scanned rollout step:
 - the angular momentum of the whole robot about its centre of mass (MuJoCo's subtreeangmom of
   the torso), its component about the robot's right-pointing lateral axis (B8), so that a
   forward (pitching-down) rotation is negative, the sign of the seed's beta band.
+
+The robot's physics hooks (called by the one rollout of :mod:`gaitjax.rollout`): it senses the
+two quantities above into ``obs.sensors`` (:meth:`Biped.sense`); its ground is a **course**
+(the ``course.*`` parameters, :meth:`Biped.course`): the surface before ``course.x_switch`` (m
+along the walk) has slope ``course.slope1`` (rad, rising in the walking direction) and softness
+``course.soft1``, the surface beyond it ``slope2`` and ``soft2``; a slope tilts gravity as
+``terrain.climb`` does, switched by the torso's position, a softness (0 hard, 1 the yielding
+ground: cardboard, solref 0.065 s, damping ratio 0.4) interpolates each sole-floor pair's solref,
+switched by that sole's position. Its own metrics are the supplemented energy of
+:mod:`gaitjax.metrics.biped` (biped eqs. (1)-(4)) and the walk's: ``success``, ``walk_time``,
+``walk_distance``, ``walk_speed``, ``e_step``, ``efficiency``, steps by module, ``transitions``
+and ``defensive`` (:data:`gaitjax.metrics.biped.WALK_METRICS`).
 """
 
 from __future__ import annotations
