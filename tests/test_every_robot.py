@@ -1,7 +1,9 @@
 """Every registered robot with every gait it can run goes through the one rollout: a batch is a
 loop of single rollouts in any order, and new parameter values reuse the compiled function.
 
-Short horizons and a batch of 4: one compile per robot and gait (module-scoped)."""
+Short horizons (0.1 s: contact dynamics amplify the round-off between a batched and a lone
+program over longer ones) and a batch of 4: one compile per robot and gait, and one more for
+the lone rollout of one gait per robot model."""
 
 import functools
 
@@ -33,6 +35,12 @@ def _pairs():
 
 
 PAIRS = _pairs()
+#: where a lone jitted rollout is also compared with its row of the batch (a second compile):
+#: the first gait of each model file, so every robot model is checked once
+SINGLE = {}
+for _r, _g in PAIRS:
+    SINGLE.setdefault(str(get_robot(_r).path), (_r, _g))
+SINGLE = set(SINGLE.values())
 IDS = [f"{r.rsplit('/', 1)[-1]}-{g}" for r, g in PAIRS]
 
 
@@ -63,14 +71,16 @@ def test_batch_is_a_loop_of_single_rollouts_in_any_order(robot, gait):
     back = ev.evaluate({k: v[perm] for k, v in rows.items()}, keys[perm])
     for name in out:
         np.testing.assert_allclose(back[name], out[name][perm], rtol=1e-5, atol=1e-6, err_msg=name)
+    # the physics moved: the servo did work on the joints
+    assert np.all(out["energy_elec"] > 0)
+    if (robot, gait) not in SINGLE:
+        return
     # one rollout, unbatched and not jitted through the evaluator, is row 1 of the batch
     one = jax.tree.map(lambda v: v[1], ev.full_params(rows, B))
     single = jax.jit(functools.partial(rollout, ev.robot, ev.gait, n_steps=ev.n_steps, n_settle=ev.n_settle,
                                        start=ev.start))(one, keys[1])
     for name in ("distance", "energy_elec", "height", "tilt_max", "failed"):
         np.testing.assert_allclose(np.asarray(single[name]), out[name][1], rtol=1e-4, atol=1e-6, err_msg=name)
-    # the physics moved: the servo did work on the joints
-    assert np.all(out["energy_elec"] > 0)
 
 
 @pytest.mark.parametrize("robot,gait", PAIRS, ids=IDS)
