@@ -134,14 +134,16 @@ class Climber(Robot):
         return d.site_xpos[jnp.asarray(self.foot_site_ids), 2] - self.foot_radius < GRIP_GAP
 
     def sense(self, mx, d, params, physics) -> dict:
-        """``traction`` (6,) N, positive holding the robot up, and ``gripping`` (6,) 0/1."""
-        gripping = self._touching(d) & ~physics.torn
-        return {"traction": traction_of(self, d), "gripping": gripping.astype(d.qpos.dtype)}
+        """``traction`` (6,) N, positive holding the robot up, ``touching`` (6,) bool (the foot
+        is within the grip's reach of the wall) and ``gripping`` (6,) 0/1."""
+        touching = self._touching(d)
+        return {"traction": traction_of(self, d), "touching": touching,
+                "gripping": (touching & ~physics.torn).astype(d.qpos.dtype)}
 
     def act(self, mx, d, params, physics, sensors, targets):
         """The grip: pressed feet that touch the wall hold on until overloaded."""
         rp = params["rise"]
-        touching = self._touching(d)
+        touching = sensors["touching"]  # sensed this tick, before the step: the pose act sees
         pressed = targets.q[jnp.asarray(self.wing_act)] <= 0.0
         over = sensors["traction"] > rp["load_limit"]
         new_tear = pressed & ~physics.torn & over & touching
