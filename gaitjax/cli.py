@@ -59,8 +59,8 @@ def cmd_sweep(a) -> int:
 
     lead = jax.process_index() == 0
     say = (lambda msg: print(msg, file=sys.stderr, flush=True)) if lead else (lambda msg: None)
-    say(f"gaitjax: {spec.name}: {spec.robot} / {spec.gait}, grid {' x '.join(map(str, spec.shape)) or '1'}"
-        f" = {spec.size} rollouts of {spec.duration:g} s -> {out}")
+    say(f"gaitjax: {spec.name}: {spec.robot} / {spec.gait}, {spec.describe_size()} of "
+        f"{spec.duration:g} s -> {out}")
     rep = run_sweep(spec, out, chunk=a.chunk, overwrite=a.overwrite,
                     progress=not (a.quiet or a.verbose), verbose=a.verbose)
     if rep.computed == 0 and rep.done_before == rep.total:
@@ -214,7 +214,8 @@ def cmd_plot(a) -> int:
         raise UserError(f"{a.results}: --heatmap applies to an optimisation file only")
     png = a.output or str(Path(a.results).with_suffix("")) + f"_{a.metric}.png"
     png = plot_heatmaps(a.results, png, metric=a.metric, x=a.x, y=a.y,
-                        log={"auto": None, "on": True, "off": False}[a.log])
+                        log={"auto": None, "on": True, "off": False}[a.log], stat=a.stat,
+                        min_survival=a.min_survival)
     print(png)
     return 0
 
@@ -285,6 +286,13 @@ def cmd_check(a) -> int:
           f" = {spec.size} {'optimisations' if spec.is_optimization else 'rollouts'} of {spec.duration:g} s (settle {spec.settle:g} s), seed {spec.seed}")
     for ax in spec.axes:
         print(f"  {ax.param}: {ax.size} values")
+    if spec.replicated:
+        r = spec.replicates
+        print(f"  replicates: {r.n} per {'sample' if spec.is_optimization else 'cell'} "
+              f"(so {spec.n_runs} {'optimisation grid points' if spec.is_optimization else 'rollouts'}"
+              f"), bootstrap {r.resamples} resamples, {100 * r.level:g} % intervals")
+    for rz in spec.randomize:
+        print(f"  randomized per rollout: {rz.describe()}")
     if spec.is_optimization:
         o = spec.optimize
         print(f"  optimisation: {o.method} minimising {o.metric}, at most {o.max_evals} rollouts per"
@@ -316,6 +324,19 @@ def cmd_params(a) -> int:
                     rng = f"[{s.lo:g}, {s.hi:g}]"
                 print(f"  {s.name:<18} default {s.default!s:<14} {s.unit:<12} {rng:<18} {s.doc}")
     return 0
+
+
+def _stat_args(s) -> None:
+    """--stat and --min-survival: how a replicated file's cells are read."""
+    from gaitjax.store.panels import STATS
+
+    s.add_argument("--stat", choices=STATS, default=None,
+                   help="replicated files: the statistic of each cell over its surviving "
+                        "replicates (default mean), its survival, or ci (the width of the "
+                        "interval of the mean)")
+    s.add_argument("--min-survival", type=float, default=0.5, metavar="FRACTION",
+                   help="replicated files: cells surviving less are hatched and never a "
+                        "panel's best (default 0.5)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -399,6 +420,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--heatmap", metavar="GRID.h5",
                    help="for an optimisation file: a sweep of the same axes to draw under the samples")
     s.add_argument("--log", choices=("auto", "on", "off"), default="auto", help="log colour scale")
+    _stat_args(s)
     s.set_defaults(func=cmd_plot)
 
     s = sub.add_parser("info", help="what a results file holds")

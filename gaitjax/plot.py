@@ -12,6 +12,11 @@
 * the best cell of each panel (minimum, or maximum for a metric with ``lower_is_better`` = 0;
   failed cells excluded) gets a star and a note; :func:`panel_minima` returns the same numbers.
 
+A replicated file (``[replicates]``) shows ``stat`` of each cell over its surviving replicates
+(``mean``, ``median``, ``std``, ``survival`` or ``ci``, the width of the interval of the mean):
+cells whose survival is below ``min_survival`` are hatched (and never starred), the 50 %
+survival contour is drawn, and each panel's best cell is given with its confidence interval.
+
 Only the object-oriented matplotlib API is used (``Figure`` + Agg canvas): no pyplot, no global
 state, so it is safe in notebooks and headless.
 """
@@ -42,6 +47,9 @@ FAILED_COLOR = "#d62728"
 NONFINITE_COLOR = "#c9c9c9"
 PENDING_HATCH = "////"
 PENDING_HATCH_COLOR = "#9a9a9a"
+#: Hatch over cells whose survival is below the threshold, and the survival contour's colour.
+LOW_SURVIVAL_HATCH = "xx"
+SURVIVAL_CONTOUR_COLOR = "#ff7f0e"
 #: Automatic log colour scale when the finite values span more than this factor.
 LOG_SPAN = 20.0
 #: Most panels one figure draws.
@@ -79,7 +87,8 @@ def _best_note(d: Results, pm: PanelMin, shown: list[int], cat: np.ndarray) -> s
             return "not computed yet"
         return f"no valid {d.metric} (all failed or not finite)"
     at = ", ".join(f"{d.axes[i].short} {d.axes[i].fmt(pm.index[i])}" for i in shown)
-    return f"{word} {pm.value:.3g} at {at}"
+    surv = f", survival {pm.survival:.0%}" if pm.survival is not None else ""
+    return f"{word} {pm.value:.3g}{pm.interval()} at {at}{surv}"
 
 
 def _legend_handles(d: Results, present: set[int], style: str, star: bool) -> list:
@@ -100,7 +109,16 @@ def _legend_handles(d: Results, present: set[int], style: str, star: bool) -> li
         for cat, label in ((CAT_FAILED, fail), (CAT_NONFINITE, nonfin), (CAT_PENDING, pend)):
             if cat in present:
                 h.append(Line2D([], [], ls="none", **_MARKERS[cat], label=label))
+    if d.survival is not None and style == "cells":
+        if d.stat != "survival" and (d.survival < d.min_survival).any():
+            h.append(Patch(facecolor="none", edgecolor="black", hatch=LOW_SURVIVAL_HATCH,
+                           label=f"survival < {d.min_survival:.0%}"))
+        if (d.survival < 0.5).any() and (d.survival >= 0.5).any():
+            h.append(Line2D([], [], color=SURVIVAL_CONTOUR_COLOR, lw=1.5,
+                            label="50 % survival"))
     word = "minimum" if d.lower_is_better else "maximum"
+    if star and d.survival is not None:
+        word += f" (survival \u2265 {d.min_survival:.0%}, {100 * d.level:g} % CI)"
     if star:
         h.append(Line2D([], [], ls="none", marker="*", ms=13, mfc="white", mec="black",
                     label=f"{word} of each {'panel' if style == 'cells' else 'series'}"))
@@ -122,7 +140,7 @@ def _title(d: Results, title: str | None) -> str:
     robot = str(a.get("robot"))
     if robot.endswith(".toml"):  # a robot description file: its name, not the whole path
         robot = os.path.basename(robot)
-    t = f"{name}: {d.metric} ({robot}, {a.get('gait')})"
+    t = f"{name}: {d.label} ({robot}, {a.get('gait')})"
     n_done, size = int(d.category.size - (d.category == CAT_PENDING).sum()), d.category.size
     if n_done < size:
         t += f" \u2014 partial: {n_done}/{size} rollouts done"
@@ -130,19 +148,19 @@ def _title(d: Results, title: str | None) -> str:
 
 
 def _metric_label(d: Results) -> str:
-    return f"{d.metric} [{d.metric_unit}]" if d.metric_unit else d.metric
+    return f"{d.label} [{d.metric_unit}]" if d.metric_unit else d.label
 
 
 def make_figure(path, metric: str = "cot", x: str | None = None, y: str | None = None,
-                log: bool | None = None, title: str | None = None
-                ) -> tuple[Figure, list[PanelMin]]:
+                log: bool | None = None, title: str | None = None, stat: str | None = None,
+                min_survival: float = 0.5) -> tuple[Figure, list[PanelMin]]:
     """Build the figure :func:`plot_heatmaps` saves; also return the panel minima.
 
     Arguments as for :func:`plot_heatmaps`. The star of each panel is a ``Line2D`` with gid
     ``"panel-min"`` at the cell centre in display units (coordinate / display_scale; choice
     axes at positions 0, 1, ...).
     """
-    d = load_results(path, metric)
+    d = load_results(path, metric, stat, min_survival)
     xi, yi, others = choose_axes(d, x, y)
     minima = best_cells(d, others)
     if len(minima) > MAX_PANELS and yi is not None:
@@ -171,6 +189,8 @@ def _heatmap_figure(d: Results, xi: int, yi: int, others: list[int], minima: lis
     perm = [*others, yi, xi]
     vals = np.transpose(d.values, perm)[..., ax_y.order, :][..., ax_x.order]
     cat = np.transpose(d.category, perm)[..., ax_y.order, :][..., ax_x.order]
+    surv = (None if d.survival is None
+            else np.transpose(d.survival, perm)[..., ax_y.order, :][..., ax_x.order])
     inv_x, inv_y = np.argsort(ax_x.order), np.argsort(ax_y.order)
     cat_cmap = mcolors.ListedColormap([FAILED_COLOR, NONFINITE_COLOR])
     cat_norm = mcolors.Normalize(vmin=CAT_FAILED - 0.5, vmax=CAT_NONFINITE + 0.5)
@@ -189,6 +209,8 @@ def _heatmap_figure(d: Results, xi: int, yi: int, others: list[int], minima: lis
         if bad.count():
             ax.pcolormesh(ax_x.edges, ax_y.edges, bad, cmap=cat_cmap, norm=cat_norm,
                           shading="flat", rasterized=True)
+        if surv is not None:
+            _survival_marks(ax, d, ax_x, ax_y, surv[combo], c)
         if pm.index is not None:
             px = ax_x.positions[inv_x[pm.index[xi]]]
             py = ax_y.positions[inv_y[pm.index[yi]]]
@@ -217,8 +239,30 @@ def _heatmap_figure(d: Results, xi: int, yi: int, others: list[int], minima: lis
     present = set(np.unique(d.category).tolist())
     star = any(m.index is not None for m in minima)
     fig.legend(handles=_legend_handles(d, present, "cells", star), loc="outside lower center",
-               ncols=4, frameon=False, fontsize=9)
+               ncols=2 if d.survival is not None else 4, frameon=False, fontsize=9)
     return fig
+
+
+def _survival_marks(ax, d: Results, ax_x, ax_y, surv: np.ndarray, cat: np.ndarray) -> None:
+    """Hatch the computed cells with survival below the threshold; draw the 50 % contour."""
+    if d.stat != "survival":
+        low = (cat != CAT_PENDING) & (cat != CAT_FAILED) & (surv < d.min_survival)
+        for j, i in zip(*np.nonzero(low)):
+            x0, x1 = ax_x.edges[i], ax_x.edges[i + 1]
+            y0, y1 = ax_y.edges[j], ax_y.edges[j + 1]
+            ax.add_patch(_hatch_rect(x0, y0, x1 - x0, y1 - y0))
+    known = np.where(cat == CAT_PENDING, np.nan, surv)
+    if np.nanmin(known, initial=1.0) < 0.5 <= np.nanmax(known, initial=0.0) and min(known.shape) >= 2:
+        xc, yc = ax_x.positions, ax_y.positions
+        ax.contour(xc, yc, np.ma.masked_invalid(known), levels=[0.5],
+                   colors=[SURVIVAL_CONTOUR_COLOR], linewidths=1.5, zorder=4)
+
+
+def _hatch_rect(x, y, w, h):
+    from matplotlib.patches import Rectangle
+
+    return Rectangle((x, y), w, h, facecolor="none", edgecolor="black", lw=0.0,
+                     hatch=LOW_SURVIVAL_HATCH, zorder=3)
 
 
 def _log_ticks(axis) -> None:
@@ -245,6 +289,8 @@ def _line_figure(d: Results, xi: int, others: list[int], minima: list[PanelMin],
     pos = ax_x.positions
     vals = np.transpose(d.values, perm)[..., order]
     cat = np.transpose(d.category, perm)[..., order]
+    los = None if d.lo is None else np.transpose(d.lo, perm)[..., order]
+    his = None if d.hi is None else np.transpose(d.hi, perm)[..., order]
     panels = panels_of(d, others)
     nser = len(panels)
     marked = bool((cat != CAT_OK).any())
@@ -273,6 +319,13 @@ def _line_figure(d: Results, xi: int, others: list[int], minima: list[PanelMin],
         else:
             xs = pos
             ax.plot(xs, good, marker="o", ms=4, color=color, label=label)
+        if los is not None and d.stat in ("mean", "median"):  # the interval of each cell
+            lo_, hi_ = (np.where(c == CAT_OK, a[combo], np.nan) for a in (los, his))
+            if ax_x.is_choice:
+                ax.errorbar(xs, good, yerr=[good - lo_, hi_ - good], ls="none", color="black",
+                            capsize=3, lw=1)
+            else:
+                ax.fill_between(xs, lo_, hi_, color=color, alpha=0.2, lw=0)
         if strip is not None:
             for cat_id, style in _MARKERS.items():
                 sel = c == cat_id
@@ -305,7 +358,8 @@ def _line_figure(d: Results, xi: int, others: list[int], minima: list[PanelMin],
 
 def plot_heatmaps(path, out_png, metric: str = "cot", x: str | None = None,
                   y: str | None = None, log: bool | None = None,
-                  title: str | None = None) -> str:
+                  title: str | None = None, stat: str | None = None,
+                  min_survival: float = 0.5) -> str:
     """Draw ``metric`` of the results file ``path`` and save it as a PNG.
 
     Args:
@@ -319,6 +373,9 @@ def plot_heatmaps(path, out_png, metric: str = "cot", x: str | None = None,
         values are positive and span more than a factor of 20.
       title: figure title; default: sweep name, metric, robot and gait (and progress if the
         sweep is partial).
+      stat: for a replicated file, what a cell shows (``mean`` by default, ``median``,
+        ``std``, ``survival``, ``ci``); see :func:`gaitjax.store.panels.load_results`.
+      min_survival: replicated files: cells below this survival are hatched and not starred.
 
     Returns:
       ``out_png`` as a string.
@@ -327,7 +384,8 @@ def plot_heatmaps(path, out_png, metric: str = "cot", x: str | None = None,
       UserError: unreadable file, unknown metric or axis, no axes ("nothing to plot"), log
         scale requested for non-positive values, too many panels, unwritable output.
     """
-    fig, _ = make_figure(path, metric=metric, x=x, y=y, log=log, title=title)
+    fig, _ = make_figure(path, metric=metric, x=x, y=y, log=log, title=title, stat=stat,
+                         min_survival=min_survival)
     return save_png(fig, out_png)
 
 

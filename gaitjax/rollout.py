@@ -267,6 +267,16 @@ def rollout_keys(seed: int, indices) -> jax.Array:
     return jax.vmap(lambda i: jax.random.fold_in(base, i))(idx)
 
 
+def replicate_keys(seed: int, cells, replicates) -> jax.Array:
+    """Keys of replicate ``r`` of grid cell ``c``: replicate 0 has the cell's single-draw key
+    ``rollout_keys(seed, c)``; replicate ``r > 0`` folds ``r`` into it. Never depends on the
+    chunking."""
+    cell_keys = rollout_keys(seed, cells)
+    r = jnp.asarray(np.asarray(replicates, dtype=np.uint32))
+    folded = jax.vmap(jax.random.fold_in)(cell_keys, r)
+    return jnp.where((r == 0)[:, None], cell_keys, folded)
+
+
 class _RolloutModule(types.ModuleType):
     """``gaitjax.rollout`` is this module and, called, the function :func:`rollout` itself:
     ``gaitjax.rollout(robot, gait, params, key, n_steps=..., n_settle=...)``."""

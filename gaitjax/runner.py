@@ -18,8 +18,13 @@ interrupted or killed sweep loses at most the chunk in flight; running the same 
 computes only what is missing. SIGINT and SIGTERM stop the sweep after the chunk in flight (a
 second signal stops at once, still losing at most that chunk).
 
-Determinism. Every rollout's PRNG key derives from the sweep seed and its flat grid index, never
-from the chunking, and a resumed sweep evaluates the same chunks (same size, same boundaries) as an
+Replicates. With ``[replicates] n`` the rollouts are the grid cells times ``n``
+(:func:`gaitjax.sweep.grid.run_params`): the replicates of a cell are consecutive rollouts,
+batched in the same chunks as the grid, resumed and sharded the same way. The per-cell
+reductions are written once the last rollout is (:meth:`SweepStore.finish`).
+
+Determinism. Every rollout's PRNG key (and ``[randomize]`` draw) derives from the sweep seed
+and its flat run index, never from the chunking, and a resumed sweep evaluates the same chunks (same size, same boundaries) as an
 uninterrupted one, so on the same device kind and count its metrics are bit-identical. XLA's
 floating point does depend on the compiled batch shape: another chunk size or device count gives
 results equal to round-off (amplified by the contact dynamics), not to the bit.
@@ -49,7 +54,7 @@ from gaitjax.signals import StopFlag
 from gaitjax.metrics import METRICS
 from gaitjax.sweep import memory
 from gaitjax.store import sweep as store_mod
-from gaitjax.sweep.grid import grid_params
+from gaitjax.sweep.grid import run_keys, run_params
 from gaitjax.sweep.shard import Placement, placement as make_placement
 from gaitjax.sweep.spec import Spec
 from gaitjax.store.sweep import open_store
@@ -142,7 +147,7 @@ def _open(spec: Spec, out: str, place: Placement, versions: dict, overwrite: boo
     if not place.multi_process:
         st = open_store(out, spec, metrics, versions, overwrite=overwrite)
         return st, np.asarray(st.missing(), dtype=np.int64), st.run_info
-    st, err, done, b = None, None, np.zeros(spec.size, np.int8), 0
+    st, err, done, b = None, None, np.zeros(spec.n_runs, np.int8), 0
     if place.lead:
         try:
             st = open_store(out, spec, metrics, versions, overwrite=overwrite)
@@ -185,7 +190,6 @@ def run_sweep(spec: Spec, out: str, *, chunk: int | None = None, overwrite: bool
       UserError: a bad output path, file or spec (before anything is compiled), or a write that
         fails (the rollouts marked done are kept).
     """
-    from gaitjax.rollout import rollout_keys
     from gaitjax.registry import get_evaluator, metrics_for
     from gaitjax.versions import versions as _versions
 
@@ -198,33 +202,33 @@ def run_sweep(spec: Spec, out: str, *, chunk: int | None = None, overwrite: bool
     st, missing, stored = _open(spec, out, place, versions or _versions(), overwrite, metrics)
     n_dev = place.n
     try:
-        done_before = spec.size - len(missing)
+        done_before = spec.n_runs - len(missing)
         if len(missing) == 0:
             if st is not None:
                 st.finish()
-            return SweepReport(out, spec.size, done_before, 0, 0, 0, False, 0.0,
+            return SweepReport(out, spec.n_runs, done_before, 0, 0, 0, False, 0.0,
                                _count_failed(st), n_devices=n_dev, device=place.kind)
         t0 = time.perf_counter()
         ev = get_evaluator(spec.robot, spec.gait, spec.duration, spec.settle)
-        keys = np.asarray(rollout_keys(spec.seed, np.arange(spec.size)))
+        keys = run_keys(spec)
         budget = memory.free_bytes(place.local_devices)
         if place.multi_process:
             budget = place.min_over_processes(-1 if budget is None else budget)
             budget = None if budget < 0 else budget
         runner = BatchEvaluator(ev, place, budget, on_dispatch=lambda: hooks.at("evaluating"))
-        rows = runner.rows(grid_params(spec), keys)
+        rows = runner.rows(run_params(spec), keys)
 
         # The chunk depends on the grid (or what the file says), not on what is left: a resumed
         # sweep runs the same compiled shape with the same chunk boundaries.
         stored_b = int(stored.get("chunk_per_device", 0) or 0)
         if chunk is not None:
-            b, limit = math.ceil(min(chunk, spec.size) / n_dev), "--chunk"
+            b, limit = math.ceil(min(chunk, spec.n_runs) / n_dev), "--chunk"
         elif stored_b:
             b, limit = stored_b, "stored"
         elif place.lead:
             try:
                 cap = memory.cap_per_device(place.platform, len(place.local_devices))
-                choice = memory.choose(spec.size, n_dev, cap, budget, runner.footprint)
+                choice = memory.choose(spec.n_runs, n_dev, cap, budget, runner.footprint)
             except memory.ChunkTooLarge as e:
                 raise UserError(f"{out}: the sweep does not fit the device memory: {e}") from None
             b, limit = choice.per_device, choice.limit
@@ -286,7 +290,7 @@ def run_sweep(spec: Spec, out: str, *, chunk: int | None = None, overwrite: bool
                         _say(f"chunk {c.number}/{c.total}: wrote {len(idx)} rollouts in "
                              f"{c.seconds:.2f} s ({int(res['failed'].sum())} "
                              f"failed{f', {int(bad.sum())} NaN' if bad.any() else ''}); "
-                             f"{done_before + computed}/{spec.size} done")
+                             f"{done_before + computed}/{spec.n_runs} done")
                     if on_chunk is not None:
                         on_chunk(c.number, c.total)
                     if place.any_process(flag.stop) and pos < len(missing):
@@ -305,10 +309,10 @@ def run_sweep(spec: Spec, out: str, *, chunk: int | None = None, overwrite: bool
             if bar is not None:
                 bar.close()
         elapsed = time.perf_counter() - t0
-        if st is not None and done_before + computed == spec.size:
+        if st is not None and done_before + computed == spec.n_runs:
             st.finish()
         fp = runner.compiled_sizes.get(b, (None, None))[1]
-        return SweepReport(out, spec.size, done_before, computed, b * n_dev, n_chunks,
+        return SweepReport(out, spec.n_runs, done_before, computed, b * n_dev, n_chunks,
                            interrupted, elapsed, _count_failed(st), evaluated=evaluated,
                            chunk_per_device=b, n_devices=n_dev, device=place.kind,
                            bytes_per_rollout=fp.bytes_per_rollout if fp else -1,

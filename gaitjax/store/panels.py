@@ -20,12 +20,16 @@ import numpy as np
 
 from gaitjax.errors import UserError
 from gaitjax.store.sweep import DONE, read_results
+from gaitjax.store.sweep_read import read_cell_stats
 from gaitjax.sweep.grid import resolve_axis_name
 
 #: Name of the flag metric marking failed rollouts.
 FAILED_METRIC = "failed"
 #: cell categories: computed and finite, failed, finished but not finite, not computed
 CAT_OK, CAT_FAILED, CAT_NONFINITE, CAT_PENDING = 0, 1, 2, 3
+#: what a cell of a replicated file shows (``--stat``): a statistic of the metric over the
+#: surviving replicates, the survival fraction, or the width of the interval of the mean
+STATS = ("mean", "median", "std", "survival", "ci")
 
 
 @dataclass(frozen=True)
@@ -45,6 +49,15 @@ class PanelMin:
     index: tuple[int, ...] | None
     point: dict
     lower_is_better: bool
+    lo: float | None = None  #: interval of the value (replicated files), else None
+    hi: float | None = None
+    survival: float | None = None  #: survival fraction of the cell (replicated files)
+
+    def interval(self) -> str:
+        """`` [lo, hi]`` (3 significant digits), or "" without an interval."""
+        if self.lo is None or self.hi is None or not np.isfinite([self.lo, self.hi]).all():
+            return ""
+        return f" [{self.lo:.3g}, {self.hi:.3g}]"
 
 
 # ----------------------------------------------------------------------------------------------
@@ -116,6 +129,32 @@ class Results:
     metric: str
     metric_unit: str  #: display unit ("" for dimensionless)
     lower_is_better: bool
+    replicates: int = 0  #: replicates per cell (0: a single-draw file)
+    stat: str = ""  #: what ``values`` holds for a replicated file (one of :data:`STATS`)
+    survival: np.ndarray | None = None  #: float64, grid shape: fraction of replicates alive
+    lo: np.ndarray | None = None  #: interval of the statistic (mean or median), grid shape
+    hi: np.ndarray | None = None
+    level: float = 0.0  #: confidence level of ``lo``/``hi``
+    #: the best cell of a panel is sought among cells where at least this fraction survived
+    min_survival: float = 0.5
+
+    def eligible(self) -> np.ndarray:
+        """Cells a minimum may be: computed, finite and (replicated) surviving enough."""
+        ok = self.category == CAT_OK
+        if self.survival is not None and self.stat != "survival":
+            ok &= self.survival >= self.min_survival
+        return ok
+
+    @property
+    def label(self) -> str:
+        """What the values are, for titles: ``cot``, ``cot (mean of 8)``, ``survival``."""
+        if not self.replicates:
+            return self.metric
+        if self.stat == "survival":
+            return f"survival of {self.replicates}"
+        if self.stat == "ci":
+            return f"{self.metric} {100 * self.level:g} % CI width of the mean ({self.replicates})"
+        return f"{self.metric} ({self.stat} of {self.replicates})"
 
     def panel(self, others: list[int], combo: tuple) -> tuple[np.ndarray, np.ndarray]:
         """(values, category) of one panel: the grid with axis ``others[j]`` at index
@@ -126,10 +165,31 @@ class Results:
         return self.values[tuple(sel)], self.category[tuple(sel)]
 
 
-def load_results(path, metric: str) -> Results:
+def load_results(path, metric: str, stat: str | None = None,
+                 min_survival: float = 0.5) -> Results:
+    """:func:`_load_results`, with the survival a cell needs to be a panel's best."""
+    import dataclasses
+
+    if not 0.0 <= float(min_survival) <= 1.0:
+        raise UserError(f"--min-survival must lie in [0, 1], got {min_survival:g}")
+    return dataclasses.replace(_load_results(path, metric, stat), min_survival=float(min_survival))
+
+
+def _load_results(path, metric: str, stat: str | None = None) -> Results:
     """``metric`` of the sweep file ``path`` as :class:`Results` (UserError: no axes, unknown
-    metric)."""
+    metric, unknown stat).
+
+    For a replicated file the cells hold ``stat`` (default ``mean``) over the surviving
+    replicates (:data:`STATS`), with the survival fraction and the interval of the mean (or
+    median) alongside; a cell without survivors is failed, one with a replicate still pending
+    is pending. The stored reductions are used when the sweep is finished, else they are
+    computed from the replicates (the same function, seed and resample count). For a
+    single-draw file ``stat`` may be ``mean`` or ``median`` (the one draw) or ``survival``
+    (1 - failed).
+    """
     path = os.fspath(path)
+    if stat is not None and stat not in STATS:
+        raise UserError(f"unknown --stat {stat!r} (valid: {', '.join(STATS)})")
     axes, data, attrs = read_results(path)
     names = list(axes)
     if not names:
@@ -148,19 +208,91 @@ def load_results(path, metric: str) -> Results:
         views.append(AxisView(name=n, short=leaf if leaves.count(leaf) == 1 else n,
                                coords=axes[n], is_choice=is_choice, scale=scale,
                                unit=pretty_unit(str(unit))))
+    n_rep = int(attrs.get("replicates", 0) or 0)
+    unit = pretty_unit(var[metric].get("units", ""))
+    lower = bool(var[metric].get("lower_is_better", 1))
+    if n_rep:
+        return _replicated(path, attrs, views, data, var, metric, stat or "mean", n_rep, unit,
+                           lower)
+    if stat in ("std", "ci"):
+        raise UserError(f"{path}: --stat {stat} needs replicates; this file holds one draw per "
+                        "cell (add [replicates] n = ... to the spec)")
     raw = data[metric]
     values = raw.astype(np.float64)
     if var[metric].get("kind") == "flag":
         values[raw < 0] = np.nan
     done = data[DONE]
     cat = np.full(values.shape, CAT_OK, dtype=np.int8)
-    cat[~np.isfinite(values)] = CAT_NONFINITE
-    if FAILED_METRIC in data and metric != FAILED_METRIC:
-        cat[data[FAILED_METRIC] == 1] = CAT_FAILED
+    if stat == "survival":
+        alive = (data[FAILED_METRIC] == 0) if FAILED_METRIC in data else np.ones(done.shape, bool)
+        values = alive.astype(np.float64)
+        unit, lower = "", False
+    else:
+        cat[~np.isfinite(values)] = CAT_NONFINITE
+        if FAILED_METRIC in data and metric != FAILED_METRIC:
+            cat[data[FAILED_METRIC] == 1] = CAT_FAILED
     cat[~done] = CAT_PENDING
     return Results(path=path, attrs=attrs, axes=views, values=values, category=cat, metric=metric,
-                 metric_unit=pretty_unit(var[metric].get("units", "")),
-                 lower_is_better=bool(var[metric].get("lower_is_better", 1)))
+                   metric_unit=unit, lower_is_better=lower,
+                   stat=stat or "", survival=None)
+
+
+def _replicated(path, attrs, views, data, var, metric, stat, n_rep, unit, lower) -> Results:
+    """:func:`load_results` of a replicated file: reductions over the replicate axis."""
+    from gaitjax.store.sweep import reduce_cells
+
+    done_all = data[DONE].all(axis=-1)
+    level = float(attrs.get("ci_level", 0.95))
+    is_flag = var[metric].get("kind") == "flag"
+    if is_flag:  # a flag: the fraction of (done) replicates where it is set
+        raw = data[metric].astype(np.float64)
+        got = data[DONE] & (raw >= 0)
+        frac = np.where(got, raw, 0).sum(-1) / np.maximum(got.sum(-1), 1)
+        alive = data[DONE] & ((data[FAILED_METRIC] == 0) if FAILED_METRIC in data else True)
+        red = {"survival": alive.sum(-1) / n_rep, "mean": frac, "median": frac,
+               "n": got.sum(-1).astype(np.float64)}
+    else:
+        red = read_cell_stats(path, metric)
+        if red is None:  # not finished: the same reductions, computed now
+            from gaitjax.params import MetricSpec
+
+            m = MetricSpec(metric, var[metric].get("units", "1"), "", cost=_is_cost(var[metric]))
+            cells = reduce_cells([m], {metric: data[metric],
+                                       **({FAILED_METRIC: data[FAILED_METRIC]}
+                                          if FAILED_METRIC in data else {})}, data[DONE],
+                                 resamples=int(attrs.get("bootstrap_resamples", 2000)),
+                                 seed=int(attrs.get("bootstrap_seed", attrs.get("seed", 0))),
+                                 level=level)
+            red = {k.split(".", 1)[1] if "." in k else k: np.asarray(v, np.float64)
+                   for k, v in cells.items()}
+    if is_flag and stat in ("std", "ci"):
+        raise UserError(f"{path}: --stat {stat} applies to float metrics; {metric!r} is a flag")
+    survival = np.asarray(red["survival"], np.float64)
+    lo = hi = None
+    if stat == "survival":
+        values, unit, lower = survival.copy(), "", False
+    elif stat == "ci":
+        values = np.asarray(red["mean_hi"] - red["mean_lo"], np.float64)
+        lower = True
+    else:
+        values = np.asarray(red[stat], np.float64)
+    if not is_flag and stat in ("mean", "median", "ci"):
+        key = "median" if stat == "median" else "mean"
+        lo, hi = red[f"{key}_lo"], red[f"{key}_hi"]
+    cat = np.full(values.shape, CAT_OK, dtype=np.int8)
+    if stat != "survival":
+        cat[~np.isfinite(values)] = CAT_NONFINITE
+        if metric != FAILED_METRIC:
+            cat[survival <= 0] = CAT_FAILED
+    cat[~done_all] = CAT_PENDING
+    return Results(path=path, attrs=attrs, axes=views, values=values, category=cat,
+                   metric=metric, metric_unit=unit, lower_is_better=lower, replicates=n_rep,
+                   stat=stat, survival=survival, lo=lo, hi=hi, level=level)
+
+
+def _is_cost(attrs: dict) -> bool:
+    """Whether a metric variable is a cost (+inf for a failure): its ``cost`` attribute."""
+    return bool(int(attrs.get("cost", 0)))
 
 
 def choose_axes(d: Results, x: str | None, y: str | None) -> tuple[int, int | None, list[int]]:
@@ -205,11 +337,17 @@ def coord(a: AxisView, k: int):
 
 
 def best_cells(d: Results, others: list[int]) -> list[PanelMin]:
-    """Best valid cell of each panel (combination of the ``others`` axes), in C order."""
+    """Best valid cell of each panel (combination of the ``others`` axes), in C order; in a
+    replicated file only cells with survival >= ``d.min_survival`` compete, and each minimum
+    carries its interval and survival."""
     out = []
+    elig = d.eligible()
     for coords, combo in panels_of(d, others):
-        vals, cat = d.panel(others, combo)
-        ok = cat == CAT_OK
+        vals, _ = d.panel(others, combo)
+        sel: list = [slice(None)] * len(d.axes)
+        for i, k in zip(others, combo):
+            sel[i] = k
+        ok = elig[tuple(sel)]
         free = [i for i in range(len(d.axes)) if i not in others]  # xi, yi in file order
         if not ok.any():
             out.append(PanelMin(coords, None, None, {}, d.lower_is_better))
@@ -223,22 +361,28 @@ def best_cells(d: Results, others: list[int]) -> list[PanelMin]:
         for i, k in zip(free, sub):
             index[i] = int(k)
         point = {a.name: coord(a, index[n]) for n, a in enumerate(d.axes)}
-        out.append(PanelMin(coords, float(vals[sub]), tuple(index), point, d.lower_is_better))
+        ix = tuple(index)
+        lo = float(d.lo[ix]) if d.lo is not None else None
+        hi = float(d.hi[ix]) if d.hi is not None else None
+        surv = float(d.survival[ix]) if d.survival is not None else None
+        out.append(PanelMin(coords, float(vals[sub]), ix, point, d.lower_is_better, lo, hi,
+                            surv))
     return out
 
 
 def panel_minima(path, metric: str = "cot", x: str | None = None,
-                 y: str | None = None) -> list[PanelMin]:
+                 y: str | None = None, stat: str | None = None,
+                 min_survival: float = 0.5) -> list[PanelMin]:
     """The best cell of every panel that :func:`plot_heatmaps` draws with the same arguments.
 
     Cells that failed, are not finite or not computed are skipped. Panels come in C order over
     the panel axes (file order). For a 1-D plot, each series is one entry.
     """
-    d = load_results(path, metric)
+    d = load_results(path, metric, stat, min_survival)
     _, _, others = choose_axes(d, x, y)
     return best_cells(d, others)
 
 
-__all__ = ["AxisView", "CAT_FAILED", "CAT_NONFINITE", "CAT_OK", "CAT_PENDING", "FAILED_METRIC",
+__all__ = ["STATS", "AxisView", "CAT_FAILED", "CAT_NONFINITE", "CAT_OK", "CAT_PENDING", "FAILED_METRIC",
            "PanelMin", "Results", "best_cells", "choose_axes", "coord", "load_results",
            "panel_minima", "panels_of", "pretty_unit"]

@@ -37,6 +37,20 @@ chunk (rollouts per batched evaluation), chunk_per_device, n_devices, device_kin
 bytes_per_rollout (XLA's memory analysis of the compiled chunk, per device, -1 if unknown) and
 chunk_limit (what chose the chunk: grid, cap, memory, --chunk, stored, split).
 
+Replicates (a spec with ``[replicates] n``): every metric and ``done`` gain a trailing
+``replicate`` dimension (a dimension scale ``/replicate`` = 0..n-1), so the file keeps every
+replicate's metrics. Each ``[randomize]`` parameter is a variable of the same shape holding its
+draw for every rollout (written at creation: the draws depend only on the spec). When the last
+rollout is written, :meth:`SweepStore.finish` writes the per-cell reductions over the grid
+dims (:mod:`gaitjax.stats`): ``survival`` (fraction of replicates not failed) and, for each
+float metric ``m``, ``m.n`` (replicates that survived with a finite value), ``m.mean``,
+``m.median``, ``m.std`` and the bootstrap intervals ``m.mean_lo``, ``m.mean_hi``,
+``m.median_lo``, ``m.median_hi`` (the resample count, seed, level and method are root attrs
+``bootstrap_*`` / ``ci_*``). A failed replicate counts against survival, never in a mean; a
+cost metric of a cell without survivors is +inf. Root attrs ``replicates`` (n, 0 for a
+single-draw file), ``randomized_names`` (JSON) and ``reduced`` (0/1). Files without
+``[replicates]`` keep the single-draw layout above, unchanged.
+
 Reading (:func:`read_results`, also while a sweep writes the file) is in
 :mod:`gaitjax.store.sweep_read`.
 """
@@ -54,8 +68,8 @@ import numpy as np
 
 from gaitjax.errors import UserError
 from gaitjax.params import MetricSpec
-from gaitjax.store.sweep_read import (DONE, FORMAT, InUse, attr_value, in_use, is_lock_error,
-                                      read_header, read_results, reason, str_attr)
+from gaitjax.store.sweep_read import (DONE, FORMAT, REPLICATE, InUse, attr_value, in_use,
+                                      is_lock_error, read_header, read_results, reason, str_attr)
 from gaitjax.sweep.spec import Spec, diff_specs
 
 _STR = h5py.string_dtype("utf-8")
@@ -86,9 +100,20 @@ def _new_dataset(f: h5py.File, name: str, shape: tuple[int, ...], dtype, fill) -
     return f.create_dataset(name, shape=shape, dtype=dtype, fillvalue=fill, dcpl=dcpl)
 
 
+#: per-cell reductions of a float metric ``m`` in a replicated file: datasets ``m.<name>``
+CELL_STATS = ("n", "mean", "median", "std", "mean_lo", "mean_hi", "median_lo", "median_hi")
+#: fraction of a cell's replicates that did not fail
+SURVIVAL = "survival"
+
+
+def reduction_names(metrics: Sequence[MetricSpec]) -> list[str]:
+    """Names of the reduction datasets of a replicated file, in layout order."""
+    return [SURVIVAL] + [f"{m.name}.{k}" for m in metrics if m.kind == "float" for k in CELL_STATS]
+
+
 def _write_layout(f: h5py.File, spec: Spec, metrics: Sequence[MetricSpec],
                   versions: Mapping) -> None:
-    shape = spec.shape
+    shape = spec.run_shape
     scales = []
     for ax in spec.axes:
         ps = ax.spec
@@ -104,9 +129,15 @@ def _write_layout(f: h5py.File, spec: Spec, metrics: Sequence[MetricSpec],
             d.attrs["display_scale"] = float(ps.display[0])
             d.attrs["display_units"] = str(ps.display[1])
         scales.append(d)
+    if spec.replicated:
+        d = f.create_dataset(REPLICATE, data=np.arange(spec.n_replicates, dtype=np.int64))
+        d.make_scale(REPLICATE)
+        d.attrs["units"] = "1"
+        d.attrs["long_name"] = "replicate: an independent rollout of the same cell"
+        scales.append(d)
 
-    def attach(d: h5py.Dataset):
-        for k, s in enumerate(scales):
+    def attach(d: h5py.Dataset, grid_only: bool = False):
+        for k, s in enumerate(scales[:len(spec.axes)] if grid_only else scales):
             d.dims[k].attach_scale(s)
 
     for m in metrics:
@@ -117,6 +148,8 @@ def _write_layout(f: h5py.File, spec: Spec, metrics: Sequence[MetricSpec],
         d.attrs["description"] = m.doc
         d.attrs["lower_is_better"] = np.int8(bool(m.lower_is_better))
         d.attrs["kind"] = m.kind
+        if spec.replicated:  # (single-draw files keep their layout)
+            d.attrs["cost"] = np.int8(bool(m.cost))
         if m.kind == "flag":
             d.attrs["flag_values"] = np.array([-1, 0, 1], dtype=np.int8)
             d.attrs["flag_meanings"] = "not_computed false true"
@@ -126,6 +159,17 @@ def _write_layout(f: h5py.File, spec: Spec, metrics: Sequence[MetricSpec],
     d.attrs["description"] = "1 where the rollout's metrics have been written"
     d.attrs["flag_values"] = np.array([0, 1], dtype=np.int8)
     d.attrs["flag_meanings"] = "pending done"
+    if spec.randomize:
+        from gaitjax.sweep.grid import randomized
+
+        draws = randomized(spec)
+        for r in spec.randomize:
+            d = f.create_dataset(r.param, data=draws[r.param].reshape(shape))
+            attach(d)
+            d.attrs["units"] = r.spec.unit if r.spec is not None else "1"
+            d.attrs["long_name"] = f"{r.param}, drawn per rollout: {r.describe()}"
+    if spec.replicated:
+        _write_reduction_layout(f, spec, metrics, attach)
 
     created = _now()
     a = f.attrs
@@ -145,14 +189,87 @@ def _write_layout(f: h5py.File, spec: Spec, metrics: Sequence[MetricSpec],
     a["versions"] = json.dumps(dict(versions), sort_keys=True)
     a["created"] = created
     a["complete"] = np.int8(0)
-    a["history"] = f"{created} created: {spec.size} rollouts, shape {list(shape)}"
+    a["history"] = f"{created} created: {spec.n_runs} rollouts, shape {list(shape)}"
+    a["replicates"] = np.int64(spec.n_replicates if spec.replicated else 0)
+    if spec.randomize:
+        a["randomized_names"] = json.dumps(list(spec.randomized_names))
+
+
+def _write_reduction_layout(f: h5py.File, spec: Spec, metrics: Sequence[MetricSpec], attach):
+    """Preallocate the per-cell reductions (NaN until :meth:`SweepStore.finish`)."""
+    from gaitjax import stats
+
+    d = _new_dataset(f, SURVIVAL, spec.shape, np.float32, np.float32(np.nan))
+    attach(d, grid_only=True)
+    d.attrs["units"] = "1"
+    d.attrs["description"] = "fraction of the cell's replicates that did not fail"
+    d.attrs["lower_is_better"] = np.int8(0)
+    d.attrs["kind"] = "float"
+    level = spec.replicates.level
+    for m in metrics:
+        if m.kind != "float":
+            continue
+        for k in CELL_STATS:
+            d = _new_dataset(f, f"{m.name}.{k}", spec.shape, np.float32, np.float32(np.nan))
+            attach(d, grid_only=True)
+            d.attrs["units"] = "1" if k == "n" else m.unit
+            d.attrs["description"] = _stat_doc(m.name, k, level)
+            d.attrs["lower_is_better"] = np.int8(bool(m.lower_is_better))
+            d.attrs["kind"] = "float"
+            d.attrs["cell_methods"] = f"{REPLICATE}: {_CF_METHOD.get(k, 'point')}"
+    info = stats.bootstrap_info(spec.replicates.resamples, spec.seed, level)
+    for k, v in info.items():
+        f.attrs[k] = v
+    f.attrs["reduced"] = np.int8(0)
+
+
+_CF_METHOD = {"mean": "mean", "median": "median", "std": "standard_deviation", "n": "sum"}
+
+
+def _stat_doc(metric: str, k: str, level: float) -> str:
+    pct = f"{100 * level:g} %"
+    return {"n": f"replicates that survived with a finite {metric}",
+            "mean": f"mean of {metric} over the surviving replicates",
+            "median": f"median of {metric} over the surviving replicates",
+            "std": f"standard deviation (ddof 1) of {metric} over the surviving replicates",
+            "mean_lo": f"lower end of the bootstrap {pct} confidence interval of the mean",
+            "mean_hi": f"upper end of the bootstrap {pct} confidence interval of the mean",
+            "median_lo": f"lower end of the bootstrap {pct} confidence interval of the median",
+            "median_hi": f"upper end of the bootstrap {pct} confidence interval of the median",
+            }[k]
+
+
+def reduce_cells(metrics: Sequence[MetricSpec], data: Mapping[str, np.ndarray],
+                 done: np.ndarray, *, resamples: int, seed: int, level: float) -> dict:
+    """The per-cell reductions (:func:`reduction_names`) of replicated metrics ``data``
+    (arrays of shape grid + (n,)); replicates not done count as not surviving."""
+    from gaitjax import stats
+
+    failed = np.asarray(data["failed"]) != 0 if "failed" in data else np.zeros(done.shape, bool)
+    alive = np.asarray(done, bool) & ~failed
+    out = {SURVIVAL: alive.sum(axis=-1) / max(1, done.shape[-1])}
+    for m in metrics:
+        if m.kind != "float":
+            continue
+        v = np.asarray(data[m.name], np.float64)
+        ok = alive & np.isfinite(v)
+        r = stats.reduce_replicates(np.where(ok, v, 0.0), ok, resamples=resamples, seed=seed,
+                                    level=level)
+        for k in CELL_STATS:
+            a = np.asarray(r["n_ok" if k == "n" else k], np.float64)
+            if m.cost and k != "n" and k != "std":  # no survivor: the cost of a failure
+                a = np.where(r["n_ok"] == 0, np.inf, a)
+            out[f"{m.name}.{k}"] = a
+    return out
 
 
 def estimated_size(spec: Spec, metrics: Sequence[MetricSpec]) -> int:
     """Bytes of the results file of ``spec``: its preallocated datasets plus the axes."""
     per = 1 + sum(np.dtype(_FILL[m.kind][0]).itemsize for m in metrics)  # + the done mask
+    per += 8 * len(spec.randomize)
     axes = sum(8 * ax.size + sum(len(str(x)) + 16 for x in (ax.labels or ())) for ax in spec.axes)
-    return int(spec.size * per + axes + 64 * 1024)
+    cells = 4 * len(reduction_names(metrics)) * spec.size if spec.replicated else 0
+    return int(spec.n_runs * per + cells + axes + 64 * 1024)
 
 
 def _mib(n: int) -> str:
@@ -242,7 +359,8 @@ class SweepStore:
 
     Attributes:
       path: the file.
-      shape: grid shape (``spec.shape``).
+      shape: shape of the stored rollouts (``spec.run_shape``: the grid, plus the replicate
+        dimension when replicated).
       metrics: the MetricSpecs, in dataset order.
       resumed: whether the file existed (same spec) when opened.
       versions: the ``versions`` dict recorded when the file was created.
@@ -252,8 +370,9 @@ class SweepStore:
     def __init__(self, path: str, spec: Spec, metrics: Sequence[MetricSpec], resumed: bool,
                  versions: Mapping, read_only: bool = False):
         self.path = path
-        self.shape = spec.shape
-        self.size = spec.size
+        self.shape = spec.run_shape
+        self.size = spec.n_runs
+        self.spec = spec
         self.metrics = tuple(metrics)
         self.resumed = resumed
         self.read_only = read_only
@@ -416,10 +535,29 @@ class SweepStore:
         left = self.size - self.n_done
         if left:
             raise ValueError(f"{self.path}: cannot mark complete, {left} rollouts not done")
+        if self.spec.replicated and not int(self._f.attrs.get("reduced", 0)) and not self.read_only:
+            self._write_reductions()
         if not self.complete:
             self._f.attrs["complete"] = np.int8(1)
             self._log("complete")
             self._f.flush()
+
+    def _write_reductions(self) -> None:
+        """Compute and store the per-cell reductions of a replicated sweep (every rollout done)."""
+        rep = self.spec.replicates
+        data = {m.name: self.read(m.name) for m in self.metrics}
+        red = reduce_cells(self.metrics, data, self._done, resamples=rep.resamples,
+                           seed=self.spec.seed, level=rep.level)
+        try:
+            for k, v in red.items():
+                self._f[k][...] = np.asarray(v, np.float32).reshape(self._f[k].shape)
+            self._f.attrs["reduced"] = np.int8(1)
+            self._log(f"reduced: {self.spec.n_replicates} replicates per cell, bootstrap "
+                      f"{rep.resamples} resamples, {100 * rep.level:g} % intervals")
+            self._f.flush()
+        except OSError as e:
+            raise UserError(f"{self.path}: cannot write the per-cell reductions ({reason(e)}); "
+                            "every rollout is kept, rerun the same command to retry") from None
 
     def _log(self, event: str) -> None:
         hist = str_attr(self._f.attrs.get("history", ""))
@@ -474,7 +612,7 @@ def open_store(path, spec: Spec, metrics: Sequence[MetricSpec], versions: Mappin
     names = [m.name for m in metrics]
     if len(set(names)) != len(names):
         raise ValueError(f"metric names must be distinct, got {names}")
-    clash = {DONE, *spec.axis_names} & set(names)
+    clash = {DONE, REPLICATE, *spec.axis_names, *spec.randomized_names} & set(names)
     if clash:
         raise ValueError(f"metric names {sorted(clash)} clash with 'done' or an axis name")
     for m in metrics:
@@ -507,5 +645,6 @@ def open_store(path, spec: Spec, metrics: Sequence[MetricSpec], versions: Mappin
     return SweepStore(path, spec, metrics, resumed=False, versions=versions)
 
 
-__all__ = ["DONE", "FORMAT", "RUN_ATTRS", "SweepStore", "estimated_size", "open_store",
-           "range_slabs", "read_results"]
+__all__ = ["CELL_STATS", "DONE", "FORMAT", "REPLICATE", "RUN_ATTRS", "SURVIVAL", "SweepStore",
+           "estimated_size", "open_store", "range_slabs", "read_results", "reduce_cells",
+           "reduction_names"]

@@ -20,6 +20,8 @@ from gaitjax.errors import UserError
 FORMAT = 1
 #: Name of the dataset marking finished rollouts.
 DONE = "done"
+#: Name of the replicate dimension (and its coordinate) of a replicated file.
+REPLICATE = "replicate"
 #: root attributes every sweep file has
 REQUIRED_ATTRS = ("gaitjax_format", "spec_hash", "spec_content", "axis_names", "metric_names",
                   "complete")
@@ -73,6 +75,12 @@ class Header:
     metric_names: list[str]
     shape: tuple[int, ...]
     complete: bool = False
+    replicates: int = 0  #: replicates per cell, 0 for a single-draw file
+
+    @property
+    def run_shape(self) -> tuple[int, ...]:
+        """Shape of the stored rollouts: the grid, plus the replicate dimension."""
+        return self.shape + ((self.replicates,) if self.replicates else ())
 
 
 def str_attr(v) -> str:
@@ -110,10 +118,17 @@ def _checked_header(f: h5py.File, path: str) -> Header:
     if fmt != FORMAT:
         raise UserError(f"{path}: results file format {fmt}, this gaitjax reads format {FORMAT}")
     try:
+        n_rep = int(f.attrs.get("replicates", 0))
+    except (TypeError, ValueError):
+        bad("unreadable attribute 'replicates'")
+    try:
         shape = tuple(int(f[a].shape[0]) for a in axis_names)
+        if n_rep and (REPLICATE not in f or f[REPLICATE].shape != (n_rep,)):
+            bad(f"replicated file without a {REPLICATE!r} coordinate of {n_rep} entries")
+        run_shape = shape + ((n_rep,) if n_rep else ())
         for name in [*metric_names, DONE]:
-            if name not in f or f[name].shape != shape:
-                bad(f"dataset {name!r} missing or not of shape {shape}")
+            if name not in f or f[name].shape != run_shape:
+                bad(f"dataset {name!r} missing or not of shape {run_shape}")
         f[DONE][()]  # reading it proves the data region is intact
     except (KeyError, TypeError, IndexError) as e:
         bad(f"bad or missing axis dataset: {reason(e)}")
@@ -125,7 +140,7 @@ def _checked_header(f: h5py.File, path: str) -> Header:
         bad("unreadable attribute 'complete'")
     return Header(spec_hash=str_attr(f.attrs["spec_hash"]), content=content,
                    axis_names=list(axis_names), metric_names=list(metric_names), shape=shape,
-                   complete=complete)
+                   complete=complete, replicates=n_rep)
 
 
 def open_read(path: str, snapshot: bool) -> h5py.File:
@@ -174,7 +189,11 @@ def read_results(path) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], di
       axes: axis name -> coordinate array, in grid order: float64 values, or for a choice axis
         its labels (str array).
       data: metric name -> array of the grid shape (float32; int8 for flags, -1 = not
-        computed), plus ``"done"`` -> bool array of the grid shape.
+        computed), plus ``"done"`` -> bool array of the grid shape. In a replicated file
+        (``attrs["replicates"] > 0``) these carry the trailing replicate dimension, and each
+        ``[randomize]`` parameter's draws are there too (``attrs["randomized_names"]``); the
+        per-cell reductions are read by :func:`gaitjax.store.panels.load_results` or
+        ``xarray``.
       attrs: the root attributes decoded (``spec_content`` and ``versions`` as dicts,
         ``axis_names`` / ``metric_names`` as lists, ``complete`` as bool, numbers as Python
         numbers), plus ``"variables"``: name -> attribute dict of every axis, metric and done.
@@ -193,13 +212,18 @@ def read_results(path) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], di
                            else np.asarray(d[()], dtype=np.float64))
             data = {m: np.asarray(f[m][()]) for m in head.metric_names}
             data[DONE] = np.asarray(f[DONE][()]).astype(bool)
+            rand = json.loads(str_attr(f.attrs.get("randomized_names", "[]")))
+            for r in rand:
+                if r in f:
+                    data[r] = np.asarray(f[r][()])
             attrs = {k: attr_value(v) for k, v in f.attrs.items()}
             variables = {n: {k: attr_value(v) for k, v in f[n].attrs.items()
                              if k not in ("CLASS", "NAME", "REFERENCE_LIST", "DIMENSION_LIST")}
                          for n in [*head.axis_names, *head.metric_names, DONE]}
         except OSError as e:
             raise UserError(f"{path}: damaged HDF5 file ({reason(e)})") from None
-    for k in ("spec_content", "versions", "axis_names", "metric_names"):
+    attrs["replicates"] = head.replicates
+    for k in ("spec_content", "versions", "axis_names", "metric_names", "randomized_names"):
         if isinstance(attrs.get(k), str):
             attrs[k] = json.loads(attrs[k])
     attrs["complete"] = bool(attrs.get("complete", 0))
@@ -207,5 +231,24 @@ def read_results(path) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], di
     return axes, data, attrs
 
 
-__all__ = ["DONE", "FORMAT", "Header", "InUse", "attr_value", "header", "in_use", "is_lock_error",
+def read_cell_stats(path, metric: str) -> dict[str, np.ndarray] | None:
+    """The stored per-cell reductions of ``metric`` in a replicated, reduced file:
+    ``{"survival", "n", "mean", "median", "std", "mean_lo", ...}`` (float64, grid-shaped), or
+    None where the file has none (single-draw, not finished, or a flag metric)."""
+    path = os.fspath(path)
+    with open_read(path, snapshot=True) as f:
+        if not int(f.attrs.get("replicates", 0)) or not int(f.attrs.get("reduced", 0)):
+            return None
+        names = [k for k in f if k.startswith(metric + ".")]
+        if not names or "survival" not in f:
+            return None
+        try:
+            out = {k[len(metric) + 1:]: np.asarray(f[k][()], np.float64) for k in names}
+            out["survival"] = np.asarray(f["survival"][()], np.float64)
+        except OSError as e:
+            raise UserError(f"{path}: damaged HDF5 file ({reason(e)})") from None
+    return out
+
+
+__all__ = ["DONE", "FORMAT", "REPLICATE", "read_cell_stats", "Header", "InUse", "attr_value", "header", "in_use", "is_lock_error",
            "open_read", "read_header", "read_results", "reason", "str_attr"]

@@ -1,8 +1,14 @@
 """The sweep grid: flat (C-order) indexing and per-rollout parameter arrays.
 
-A spec with axes of sizes ``(n0, n1, ..., nk)`` describes ``n0 * n1 * ... * nk`` rollouts. They
+A spec with axes of sizes ``(n0, n1, ..., nk)`` describes ``n0 * n1 * ... * nk`` cells. They
 are numbered in C order (the first axis varies slowest, the last fastest), the same order the
-results file stores them in. A spec without axes has one rollout, flat index 0.
+results file stores them in. A spec without axes has one cell, flat index 0.
+
+With ``[replicates] n`` each cell is evaluated ``n`` times: the rollouts are numbered in C order
+over ``spec.run_shape = spec.shape + (n,)``, so rollout ``i`` is replicate ``i % n`` of cell
+``i // n``, and the replicates of a cell lie next to each other (in the same chunks). Without
+``[replicates]`` a rollout is its cell. :func:`run_params` and :func:`run_keys` give every
+rollout's parameters and PRNG key from its run index alone, never from the chunking.
 """
 
 from __future__ import annotations
@@ -39,6 +45,91 @@ def grid_params(spec: Spec, indices: np.ndarray | None = None) -> dict[str, np.n
     given = {k: v for k, v in spec.fixed.items() if k in spec.params} | swept
     return {name: np.broadcast_to(v, flat.shape).copy() if v.ndim == 0 else v
             for name, v in spec.params.fill(given, np.float32).items()}
+
+
+def run_params(spec: Spec, indices: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """Per-rollout values of every parameter for run indices over ``spec.run_shape``
+    (default: all ``spec.n_runs``): the cell's grid values (:func:`grid_params`) with each
+    ``[randomize]`` parameter replaced by its draw for that rollout (:func:`randomized`)."""
+    n = spec.n_replicates
+    runs = (np.arange(spec.n_runs, dtype=np.int64) if indices is None
+            else _check_indices(indices, spec.n_runs))
+    out = grid_params(spec, runs // n)
+    for name, v in randomized(spec, runs).items():
+        out[name] = v.astype(np.float32)
+    return out
+
+
+def run_keys(spec: Spec, indices: np.ndarray | None = None) -> np.ndarray:
+    """PRNG keys (uint32 (m, 2)) of run indices (default: all ``spec.n_runs``).
+
+    Without ``[replicates]`` a rollout's key is ``rollout_keys(seed, cell)``, as ever. With
+    them, replicate 0 of a cell keeps that key (a replicated sweep extends the single-draw map
+    of the same spec and seed) and replicate ``r > 0`` folds ``r`` into it.
+    """
+    from gaitjax.rollout import replicate_keys, rollout_keys
+
+    runs = (np.arange(spec.n_runs, dtype=np.int64) if indices is None
+            else _check_indices(indices, spec.n_runs))
+    if not spec.replicated:
+        return np.asarray(rollout_keys(spec.seed, runs))
+    n = spec.n_replicates
+    return np.asarray(replicate_keys(spec.seed, runs // n, runs % n))
+
+
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+
+
+def _splitmix64(x: np.ndarray) -> np.ndarray:
+    """SplitMix64's finaliser (Steele et al. 2014), elementwise on uint64: a counter-based hash,
+    so the draw of any rollout is computed from its index alone."""
+    with np.errstate(over="ignore"):
+        z = x + _GOLDEN
+        z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+        z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+        return z ^ (z >> np.uint64(31))
+
+
+def _uniforms(seed: int, name: str, runs: np.ndarray, stream: int = 0) -> np.ndarray:
+    """Uniform draws in [0, 1) (float64), one per run index, for parameter ``name``."""
+    import zlib
+
+    tag = np.uint64((int(seed) << 32) | zlib.crc32(f"{name}#{stream}".encode()))
+    with np.errstate(over="ignore"):
+        z = _splitmix64(_splitmix64(np.full(runs.shape, tag, np.uint64)) ^ runs.astype(np.uint64))
+    return (z >> np.uint64(11)).astype(np.float64) * (1.0 / (1 << 53))
+
+
+def randomized(spec: Spec, indices: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """Each ``[randomize]`` parameter's draw (float64, one per run index; default all).
+
+    Draws are a pure function of the spec seed, the parameter's name and the run index (a
+    counter-based hash), so they never depend on the chunking or on a resume. Distributions:
+    see :class:`gaitjax.sweep.spec.Randomized`; a normal draw is clipped to the parameter's
+    range.
+    """
+    runs = (np.arange(spec.n_runs, dtype=np.int64) if indices is None
+            else _check_indices(indices, spec.n_runs))
+    out = {}
+    for r in spec.randomize:
+        u = _uniforms(spec.seed, r.param, runs)
+        if r.dist == "uniform":
+            v = r.a + (r.b - r.a) * u
+        elif r.dist == "loguniform":
+            v = np.exp(np.log(r.a) + (np.log(r.b) - np.log(r.a)) * u)
+        elif r.dist == "integers":
+            v = r.a + np.minimum(np.floor(u * (r.b - r.a + 1)), r.b - r.a)
+        elif r.dist == "choice":
+            vals = np.asarray(r.values, np.float64)
+            v = vals[np.minimum((u * len(vals)).astype(np.int64), len(vals) - 1)]
+        else:  # normal: Box-Muller from two streams, clipped to the parameter's range
+            u2 = _uniforms(spec.seed, r.param, runs, stream=1)
+            v = r.a + r.b * np.sqrt(-2.0 * np.log1p(-u)) * np.cos(2.0 * np.pi * u2)
+            lo = -np.inf if r.spec is None or r.spec.lo is None else r.spec.lo
+            hi = np.inf if r.spec is None or r.spec.hi is None else r.spec.hi
+            v = np.clip(v, lo, hi)
+        out[r.param] = v
+    return out
 
 
 def _check_indices(indices, size: int) -> np.ndarray:

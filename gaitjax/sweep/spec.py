@@ -87,7 +87,7 @@ DEFAULT_SEED = 0
 
 #: Top-level keys a spec may have, and the keys of one ``[[axes]]`` entry.
 TOP_KEYS = ("name", "description", "robot", "gait", "duration", "settle", "seed", "fixed", "axes",
-            "free", "optimize")
+            "free", "optimize", "replicates", "randomize")
 AXIS_KEYS = ("param", "values", "linspace", "endpoint")
 #: Keys of one ``[[free]]`` entry and of the ``[optimize]`` table (an optimisation spec).
 FREE_KEYS = ("param", "low", "high", "init")
@@ -98,6 +98,13 @@ RESTARTS = ("none", "ipop", "bipop")
 OPTIMIZE_DEFAULTS = {"method": "cmaes", "metric": "cot", "sigma0": 0.25, "max_evals": 1000,
                      "popsize": 0, "restarts": "none", "repeats": 1, "timeout": 0.0,
                      "generations": 0, "restart_from": "init", "instances": 1}
+
+#: ``[replicates]`` keys and their defaults: rollouts per cell, bootstrap resamples of the
+#: per-cell intervals, and their confidence level (see :mod:`gaitjax.stats`)
+REPLICATES_DEFAULTS = {"n": 1, "resamples": 2000, "level": 0.95}
+MAX_REPLICATES = 100_000
+#: distributions of a ``[randomize]`` entry (a bare ``[low, high]`` is ``uniform``)
+DISTRIBUTIONS = ("uniform", "loguniform", "normal", "integers", "choice")
 
 _MAX_SEED = 2**32  # seeds feed jax.random.key, which takes a 32-bit seed in default (x32) mode
 
@@ -219,6 +226,54 @@ class Optimize:
                 if k != "instances" or self.instances != 1}
 
 
+@dataclass(frozen=True)
+class Replicates:
+    """The ``[replicates]`` table: every grid cell (or optimiser sample) is evaluated ``n``
+    times with independent PRNG keys (and independent draws of the ``[randomize]`` fields);
+    ``resamples`` and ``level`` set the bootstrap intervals of the per-cell reductions."""
+
+    n: int = 1
+    resamples: int = 2000
+    level: float = 0.95
+
+    def content(self) -> dict:
+        return {"n": self.n, "resamples": self.resamples, "level": self.level}
+
+
+@dataclass(frozen=True)
+class Randomized:
+    """One ``[randomize]`` entry: a parameter drawn afresh for every rollout (every replicate
+    of every cell), in its unit (choice parameters: by label).
+
+    ``dist`` is one of :data:`DISTRIBUTIONS`: ``uniform`` on ``[a, b]``; ``loguniform`` on
+    ``[a, b]`` (``0 < a``); ``normal`` with mean ``a`` and standard deviation ``b``, clipped to
+    the parameter's range; ``integers``: uniform on the integers ``a..b`` (inclusive);
+    ``choice``: uniform over ``values`` (numbers of choice labels, or plain numbers).
+    """
+
+    param: str
+    dist: str
+    a: float = 0.0
+    b: float = 0.0
+    values: tuple[float, ...] = ()
+    labels: tuple[str, ...] | None = None
+    spec: ParamSpec | None = None
+
+    def content(self) -> dict:
+        out = {"param": self.param, "dist": self.dist}
+        if self.dist == "choice":
+            out["values"] = [float(v) for v in self.values]
+        else:
+            out["a"], out["b"] = float(self.a), float(self.b)
+        return out
+
+    def describe(self) -> str:
+        if self.dist == "choice":
+            shown = self.labels if self.labels is not None else [f"{v:g}" for v in self.values]
+            return f"{self.param} ~ choice({', '.join(map(str, shown))})"
+        return f"{self.param} ~ {self.dist}({self.a:g}, {self.b:g})"
+
+
 @dataclass(frozen=True, eq=False)
 class Spec:
     """A validated sweep spec.
@@ -236,6 +291,9 @@ class Spec:
       path: the file it was read from, or ``None``.
       free: the free parameters of an optimisation spec (empty for a sweep).
       optimize: the optimiser settings (``None`` for a sweep).
+      replicates: the ``[replicates]`` table, or ``None`` (one rollout per cell, no
+        ``replicate`` dimension in the results: the single-draw layout).
+      randomize: the ``[randomize]`` entries (per-rollout random parameters), sorted by name.
     """
 
     name: str
@@ -252,6 +310,40 @@ class Spec:
     path: str | None
     free: tuple[Free, ...] = ()
     optimize: Optimize | None = None
+    replicates: Replicates | None = None
+    randomize: tuple[Randomized, ...] = ()
+
+    @property
+    def n_replicates(self) -> int:
+        """Rollouts per grid cell (1 without ``[replicates]``)."""
+        return self.replicates.n if self.replicates is not None else 1
+
+    @property
+    def replicated(self) -> bool:
+        """Whether results carry a ``replicate`` dimension (the spec has ``[replicates]``)."""
+        return self.replicates is not None
+
+    @property
+    def run_shape(self) -> tuple[int, ...]:
+        """Shape of the stored rollouts: the grid shape, plus ``(n,)`` when replicated."""
+        return self.shape + ((self.replicates.n,) if self.replicates is not None else ())
+
+    @property
+    def n_runs(self) -> int:
+        """Rollouts in all: grid cells x replicates."""
+        return self.size * self.n_replicates
+
+    def describe_size(self, what: str = "rollouts") -> str:
+        """``grid 8 x 8 = 64 rollouts``, or ``grid 8 x 8 = 64 cells x 8 replicates = 512
+        rollouts`` for a replicated spec."""
+        grid = f"grid {' x '.join(map(str, self.shape)) or '1'} = {self.size}"
+        if not self.replicated:
+            return f"{grid} {what}"
+        return f"{grid} cells x {self.n_replicates} replicates = {self.n_runs} {what}"
+
+    @property
+    def randomized_names(self) -> tuple[str, ...]:
+        return tuple(r.param for r in self.randomize)
 
     @property
     def is_optimization(self) -> bool:
@@ -332,6 +424,11 @@ class Spec:
             out["free"] = [{"param": f.param, "low": f.low, "high": f.high, "init": f.init}
                            for f in self.free]
             out["optimize"] = self.optimize.content()
+        # only specs that use them carry these keys: single-draw files keep their hash
+        if self.replicates is not None:
+            out["replicates"] = self.replicates.content()
+        if self.randomize:
+            out["randomize"] = [r.content() for r in self.randomize]
         return out
 
     def content_json(self) -> str:
@@ -475,10 +572,109 @@ def parse_spec(text: str, registry: Registry, path: str | None = None) -> Spec:
     if "optimize" in doc and not free:
         fail("an [optimize] table needs at least one [[free]] parameter")
     optimize = _parse_optimize(doc.get("optimize", {}), params, fail) if free else None
+    replicates = _parse_replicates(doc["replicates"], fail) if "replicates" in doc else None
+    randomize = _parse_randomize(doc.get("randomize", {}), params, fail)
+    taken = {**{k: "fixed" for k in fixed}, **{a.param: "swept" for a in axes},
+             **{f.param: "free" for f in free}}
+    for r in randomize:
+        if r.param in taken:
+            fail(f"parameter {r.param!r} is both {taken[r.param]} and randomized; remove one of them")
 
     return Spec(name=name, description=description, robot=robot, gait=gait,
                 duration=duration, settle=settle, seed=seed, fixed=fixed, axes=tuple(axes),
-                params=params, text=text, path=path, free=tuple(free), optimize=optimize)
+                params=params, text=text, path=path, free=tuple(free), optimize=optimize,
+                replicates=replicates, randomize=tuple(randomize))
+
+
+def _parse_replicates(table, fail) -> Replicates:
+    if not isinstance(table, dict):
+        fail(f"'replicates' must be a table ([replicates] with n = ...), got {table!r}")
+    unknown = sorted(set(table) - set(REPLICATES_DEFAULTS))
+    if unknown:
+        fail(f"[replicates]: unknown key{'s' if len(unknown) > 1 else ''} "
+             f"{', '.join(map(repr, unknown))} (valid: {', '.join(REPLICATES_DEFAULTS)})")
+    v = {**REPLICATES_DEFAULTS, **table}
+
+    def integer(key, lo, hi):
+        x = v[key]
+        if isinstance(x, bool) or not isinstance(x, int) or not lo <= x <= hi:
+            fail(f"[replicates]: {key!r} must be an integer in [{lo}, {hi}], got {x!r}")
+        return int(x)
+
+    n = integer("n", 1, MAX_REPLICATES)
+    resamples = integer("resamples", 100, 1_000_000)
+    level = v["level"]
+    if isinstance(level, bool) or not isinstance(level, (int, float)) or not 0 < level < 1:
+        fail(f"[replicates]: 'level' must be a confidence level in (0, 1), got {level!r}")
+    return Replicates(n=n, resamples=resamples, level=float(level))
+
+
+def _parse_randomize(table, params: ParamSet, fail) -> list[Randomized]:
+    """``[randomize]``: ``name = [low, high]`` (uniform) or ``name = {dist = [a, b]}``."""
+    if not isinstance(table, dict):
+        fail(f"'randomize' must be a table of parameter distributions, got {table!r}")
+    out = []
+    flat = _flatten_dists(table)
+    for name in sorted(flat):
+        raw = flat[name]
+        ps = _param(params, name, "[randomize]", fail)
+        ctx = f"[randomize] {name}"
+        if isinstance(raw, list):
+            dist, arg = "uniform", raw
+        elif isinstance(raw, dict) and len(raw) == 1:
+            dist, arg = next(iter(raw.items()))
+        else:
+            fail(f"{ctx}: expected [low, high] or one of {{{', '.join(d + ' = [...]' for d in DISTRIBUTIONS)}}}, "
+                 f"got {raw!r}")
+        if dist not in DISTRIBUTIONS:
+            fail(f"{ctx}: unknown distribution {dist!r} (valid: {', '.join(DISTRIBUTIONS)})")
+        if not isinstance(arg, list):
+            fail(f"{ctx}: {dist} takes a list, got {arg!r}")
+        if dist == "choice":
+            if len(arg) < 2:
+                fail(f"{ctx}: choice needs at least two values, got {arg!r}")
+            vals = [_to_number(ps, x, ctx, fail) for x in arg]
+            if len(set(vals)) != len(vals):
+                fail(f"{ctx}: choice lists a value twice")
+            labels = tuple(arg) if ps.choices is not None else None
+            out.append(Randomized(name, "choice", values=tuple(vals), labels=labels, spec=ps))
+            continue
+        if ps.choices is not None:
+            fail(f"{ctx}: is a choice parameter; draw its labels with {{choice = "
+                 f"[{', '.join(map(repr, ps.choices))}]}}")
+        if len(arg) != 2:
+            what = "[mean, sd]" if dist == "normal" else "[low, high]"
+            fail(f"{ctx}: {dist} takes {what}, got {arg!r}")
+        try:
+            a, b = parse_number(arg[0]), parse_number(arg[1])
+        except ValueError as e:
+            fail(f"{ctx}: {e}")
+        if dist == "normal":
+            a = _to_number(ps, a, ctx, fail)
+            if not b > 0:
+                fail(f"{ctx}: normal standard deviation must be > 0, got {b:g}")
+        else:
+            if not a < b:
+                fail(f"{ctx}: low ({a:g}) must be less than high ({b:g})")
+            a, b = _to_number(ps, a, ctx, fail), _to_number(ps, b, ctx, fail)
+            if dist == "loguniform" and a <= 0:
+                fail(f"{ctx}: loguniform needs low > 0, got {a:g}")
+            if dist == "integers" and (a != int(a) or b != int(b)):
+                fail(f"{ctx}: integers takes integer bounds, got [{a:g}, {b:g}]")
+        out.append(Randomized(name, dist, a=float(a), b=float(b), spec=ps))
+    return out
+
+
+def _flatten_dists(table: Mapping, prefix: str = "") -> dict[str, Any]:
+    """Like :func:`_flatten_table`, but a one-key table naming a distribution is a value."""
+    out: dict[str, Any] = {}
+    for k, v in table.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict) and not (len(v) == 1 and next(iter(v)) in DISTRIBUTIONS):
+            out.update(_flatten_dists(v, key + "."))
+        else:
+            out[key] = v
+    return out
 
 
 def _check_seed(seed, what: str, fail) -> int:
