@@ -288,14 +288,15 @@ def cmd_check(a) -> int:
         print(f"  {ax.param}: {ax.size} values")
     if spec.replicated:
         r = spec.replicates
-        print(f"  replicates: {r.n} per {'sample' if spec.is_optimization else 'cell'} "
-              f"(so {spec.n_runs} {'optimisation grid points' if spec.is_optimization else 'rollouts'}"
-              f"), bootstrap {r.resamples} resamples, {100 * r.level:g} % intervals")
+        per = (f"sample (so up to {spec.optimize.max_evals * r.n} rollouts per grid point)"
+               if spec.is_optimization else f"cell (so {spec.n_runs} rollouts)")
+        print(f"  replicates: {r.n} per {per}, bootstrap {r.resamples} resamples, "
+              f"{100 * r.level:g} % intervals")
     for rz in spec.randomize:
         print(f"  randomized per rollout: {rz.describe()}")
     if spec.is_optimization:
         o = spec.optimize
-        print(f"  optimisation: {o.method} minimising {o.metric}, at most {o.max_evals} rollouts per"
+        print(f"  optimisation: {o.method} minimising {o.metric}, at most {o.max_evals} {'samples' if spec.replicated else 'rollouts'} per"
               f" grid point (so {o.max_evals * spec.size} in all)")
         for fr in spec.free:
             print(f"  free {fr.param}: [{fr.low:g}, {fr.high:g}], start {fr.init:g}")

@@ -22,6 +22,20 @@ The results file (netCDF-4, ``gaitjax_kind = "optimize"``) is laid out, written 
 :mod:`gaitjax.store.optimization`: every sample with its metrics, one row per generation, the
 best of each outer point.
 
+Noisy costs (a spec with ``[replicates] n``): every sample the optimiser asks for is
+evaluated ``n`` times (independent keys, fresh ``[randomize]`` draws), all in the round's one
+batch, and the optimiser sees one statistic of them (:func:`replicate_objective`, the
+``[optimize] objective``): the mean (or median) over the surviving rollouts times
+``1 + survival_penalty x (fraction failed)``, or a quantile with failed rollouts +inf. The
+archive keeps that cost and, per sample, each float metric's mean over the survivors (flags: the
+fraction of rollouts with the flag set, so ``failed`` is one minus the survival). ``max_evals``
+counts samples: the rollouts are ``n`` times more.
+
+The reported best is never a lucky draw: when the runs are done, each point's best sample is
+re-evaluated on ``[optimize] reevaluate`` fresh rollouts (keys and draws of another seed
+stream) and reported with its mean, bootstrap interval and survival
+(:func:`gaitjax.stats.reduce_replicates`), stored in the ``best`` group as ``reeval_*``.
+
 Like a sweep, the file is written as the optimisation goes (each generation's rows flushed, then
 marked done) and is never left unreadable by a killed process: storage is preallocated, so
 writes change raw data only. Interrupted (SIGINT/SIGTERM after the generation in flight, or a
@@ -172,7 +186,6 @@ def run_optimize(spec: Spec, out: str, *, overwrite: bool = False, progress: boo
 
     from gaitjax.batch import BatchEvaluator, OutOfMemory
     from gaitjax.optim import Termination, cmaes_steps, nelder_mead_steps, run_together
-    from gaitjax.rollout import rollout_keys
     from gaitjax.registry import get_evaluator
     from gaitjax.sweep.memory import cap_per_device
     from gaitjax.signals import StopFlag
@@ -212,6 +225,8 @@ def run_optimize(spec: Spec, out: str, *, overwrite: bool = False, progress: boo
             bar = tqdm(total=o.max_evals * len(pts), unit="rollout", desc=spec.name,
                        file=sys.stderr, dynamic_ncols=True)
         K = o.instances
+        n_rep = spec.n_replicates
+        noisy = spec.replicated or bool(spec.randomize)
         budgets = [o.max_evals // K + (1 if i < o.max_evals % K else 0) for i in range(K)]
         with StopFlag("the generation in flight") as stop:
             # every point not finished by an earlier run, each with its K independent runs
@@ -293,13 +308,15 @@ def run_optimize(spec: Spec, out: str, *, overwrite: bool = False, progress: boo
                             for name in live[0].base}
                     flat = base | {name: Xs[:, j] for j, name in enumerate(names)}
                     # keyed by archive row: a resumed run reproduces every rollout exactly
+                    flat, keys = replicate_rows(spec, flat, rows)
                     try:
-                        done = bev.evaluate(bev.rows(flat, rollout_keys(spec.seed, rows)),
-                                            per_device[0])
+                        done = bev.evaluate(bev.rows(flat, keys), per_device[0])
                     except OutOfMemory as e:
                         raise UserError(f"{out}: {e}") from None
                     mets_all, per_device[0] = done.metrics, done.per_device
-                    counters["computed"] += len(Xs)
+                    if noisy:
+                        mets_all = reduce_samples(mets_all, len(Xs), spec, bev.metrics)
+                    counters["computed"] += len(Xs) * n_rep
                     counters["evaluated"] += done.evaluated
                 computed_at = 0
                 out_costs = []
@@ -323,13 +340,18 @@ def run_optimize(spec: Spec, out: str, *, overwrite: bool = False, progress: boo
                 return out_costs
 
             runs = run_together(steps, evaluate)
+            finished = []
             for pt in live:
                 mine = [(i, runs[j]) for j, (q, i) in enumerate(jobs) if q is pt]
                 nrow = pt.row - pt.row0
                 if sum(len(r.archive.costs) for _, r in mine) != nrow:
                     raise RuntimeError(f"archive rows of {pt.label!r} do not match the runs")
                 store.write_columns(f, pt.row0, archive_columns(pt, mine))
-                pr = pt.result(mine, list(stored_metrics))
+                finished.append((pt, mine, pt.result(mine, list(stored_metrics))))
+            if o.reevaluate and not stop.stop:
+                reevaluate_best(spec, bev, [(pt, pr) for pt, _, pr in finished], names,
+                                per_device[0], counters)
+            for pt, mine, pr in finished:
                 results[pt.index] = pr
                 if stop.stop and any("callback" in r.stop for _, r in mine):
                     interrupted = True  # rows are stored; history and best come with the resume
@@ -354,9 +376,123 @@ def run_optimize(spec: Spec, out: str, *, overwrite: bool = False, progress: boo
 
 def _say_point(pr: PointResult, names, metric) -> None:
     xs = ", ".join(f"{n}={v:.4g}" for n, v in zip(names, pr.x))
-    print(f"gaitjax: {pr.label}: best {metric} {pr.cost:.4g} at {xs} after {pr.evals} rollouts,"
-          f" {pr.generations} generations (stop: {', '.join(pr.stop) or '-'})", file=sys.stderr,
-          flush=True)
+    r = pr.reeval
+    again = ""
+    if r and r.get("n"):
+        again = (f"; re-evaluated on {int(r['n'])} fresh rollouts: mean {r['mean']:.4g} "
+                 f"[{r['mean_lo']:.4g}, {r['mean_hi']:.4g}], survival {r['survival']:.0%}")
+    print(f"gaitjax: {pr.label}: best {metric} {pr.cost:.4g} at {xs} after {pr.evals} samples,"
+          f" {pr.generations} generations (stop: {', '.join(pr.stop) or '-'}){again}",
+          file=sys.stderr, flush=True)
+
+
+# ---------------------------------------------------------------------------------------------
+# noisy costs: replicates of every sample, and the best re-evaluated
+# ---------------------------------------------------------------------------------------------
+def replicate_rows(spec: Spec, flat: dict, rows: np.ndarray):
+    """(flat parameters, keys) of the rollouts of archive rows ``rows``: one per row, or with
+    ``[replicates] n`` n per row (row-major: row i's replicates are rollouts i*n .. i*n+n-1),
+    each with its own key and ``[randomize]`` draws (numbered row * n + replicate)."""
+    from gaitjax.rollout import replicate_keys, rollout_keys
+    from gaitjax.sweep.grid import draws
+
+    rows = np.asarray(rows, dtype=np.int64)
+    if not (spec.replicated or spec.randomize):
+        return flat, rollout_keys(spec.seed, rows)
+    n = spec.n_replicates
+    rep = {k: np.repeat(np.asarray(v), n) if np.ndim(v) else v for k, v in flat.items()}
+    rr, ri = np.repeat(rows, n), np.tile(np.arange(n, dtype=np.int64), len(rows))
+    rep.update(draws(spec.randomize, spec.seed, rr * n + ri))
+    return rep, replicate_keys(spec.seed, rr, ri)
+
+
+def replicate_objective(costs: np.ndarray, alive: np.ndarray, objective: str = "mean",
+                        quantile: float = 0.75, penalty: float = 1.0) -> np.ndarray:
+    """One cost per sample from its replicates' costs ``(k, n)`` (``alive``: not failed).
+
+    ``mean`` / ``median``: the statistic over the surviving rollouts with a finite cost, times
+    ``1 + penalty * (1 - survival)`` (inf without one); ``quantile``: the ``quantile`` of all n
+    costs with failed rollouts at +inf (so it is inf once more than ``1 - quantile`` of them
+    fail: the survival penalty is built in).
+    """
+    c = np.asarray(costs, np.float64)
+    ok = np.asarray(alive, bool) & np.isfinite(c)
+    if objective == "quantile":
+        return np.quantile(np.where(ok, c, np.inf), quantile, axis=-1, method="higher")
+    n_ok = ok.sum(-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        if objective == "median":
+            stat = np.nanmedian(np.where(ok, c, np.nan), axis=-1) if n_ok.all() else np.array(
+                [np.median(row[m]) if m.any() else np.inf for row, m in zip(c, ok)])
+        else:
+            stat = np.where(ok, c, 0.0).sum(-1) / n_ok
+    surv = np.asarray(alive, bool).mean(-1)
+    return np.where(n_ok > 0, stat * (1.0 + penalty * (1.0 - surv)), np.inf)
+
+
+def reduce_samples(mets: dict, k: int, spec: Spec, metric_specs) -> dict:
+    """Per-sample metrics from ``k * n`` replicate rollouts: the optimised metric becomes the
+    objective (:func:`replicate_objective`); other floats their mean over the survivors;
+    flags the fraction of the rollouts with the flag set."""
+    n = spec.n_replicates
+    o = spec.optimize
+    alive = (np.asarray(mets["failed"]).reshape(k, n) == 0) if "failed" in mets else np.ones((k, n), bool)
+    kinds = {m.name: m.kind for m in metric_specs}
+    out = {}
+    for name, v in mets.items():
+        a = np.asarray(v, np.float64).reshape(k, n)
+        if name == o.metric:
+            out[name] = replicate_objective(a, alive, o.objective, o.quantile, o.survival_penalty)
+        elif kinds.get(name) == "flag":
+            out[name] = a.mean(-1)
+        else:
+            ok = alive & np.isfinite(a)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                out[name] = np.where(ok.any(-1), np.where(ok, a, 0.0).sum(-1) / ok.sum(-1),
+                                     np.nan)
+    return out
+
+
+def reeval_seed(seed: int) -> int:
+    """The seed of the re-evaluation rollouts: a stream no sample of the run used."""
+    return int(np.random.SeedSequence([int(seed), 0x5EED]).generate_state(1)[0] % 2**31)
+
+
+def reevaluate_best(spec: Spec, bev, finished, names, per_device: int, counters) -> None:
+    """Re-evaluate each point's best sample on ``[optimize] reevaluate`` fresh rollouts (one
+    batch for all points) and set ``pr.reeval`` to their mean, interval and survival."""
+    from gaitjax import stats
+    from gaitjax.rollout import rollout_keys
+    from gaitjax.sweep.grid import draws
+
+    R = spec.optimize.reevaluate
+    todo = [(pt, pr) for pt, pr in finished if np.all(np.isfinite(pr.x))]
+    if not todo or R <= 0:
+        return
+    m = len(todo)
+    flat = {name: np.concatenate([np.full(R, pt.base[name]) for pt, _ in todo])
+            for name in todo[0][0].base}
+    for j, name in enumerate(names):
+        flat[name] = np.repeat([pr.x[j] for _, pr in todo], R)
+    runs = np.concatenate([pt.index * R + np.arange(R) for pt, _ in todo])
+    seed = reeval_seed(spec.seed)
+    flat.update(draws(spec.randomize, seed, runs))
+    done = bev.evaluate(bev.rows(flat, rollout_keys(seed, runs)), per_device)
+    counters["computed"] += m * R
+    counters["evaluated"] += done.evaluated
+    metric = spec.optimize.metric
+    cost = np.asarray(done.metrics[metric], np.float64).reshape(m, R)
+    alive = (np.asarray(done.metrics["failed"]).reshape(m, R) == 0
+             if "failed" in done.metrics else np.ones((m, R), bool))
+    ok = alive & np.isfinite(cost)
+    level = spec.replicates.level if spec.replicates is not None else 0.95
+    resamples = spec.replicates.resamples if spec.replicates is not None else 2000
+    red = stats.reduce_replicates(np.where(ok, cost, 0.0), ok, resamples=resamples, seed=seed,
+                                  level=level)
+    for i, (_, pr) in enumerate(todo):
+        pr.reeval.update({"n": float(R), "survival": float(alive[i].mean()),
+                          **{k: float(red[k][i]) for k in ("mean", "mean_lo", "mean_hi",
+                                                            "median", "median_lo", "median_hi")}})
 
 
 #: how a failed rollout (cost inf) is ranked for the optimiser: after every finite cost, and

@@ -52,6 +52,12 @@ class PointResult:
     generations: int
     stop: tuple[str, ...]
     metrics: dict = field(default_factory=dict)
+    #: the best sample re-evaluated on fresh rollouts (:data:`REEVAL`), empty when not done
+    reeval: dict = field(default_factory=dict)
+
+
+#: what the re-evaluation of each point's best stores, ``best/reeval_<key>``
+REEVAL = ("n", "survival", "mean", "mean_lo", "mean_hi", "median", "median_lo", "median_hi")
 
 
 def _metrics(spec: Spec):
@@ -59,6 +65,10 @@ def _metrics(spec: Spec):
     from gaitjax.registry import metrics_for
 
     return metrics_for(spec.robot)
+
+
+def _metric_unit(spec: Spec) -> str:
+    return next((m.unit for m in _metrics(spec) if m.name == spec.optimize.metric), "1")
 
 
 def _create(path: str, spec: Spec, points, cap: int, versions: dict) -> None:
@@ -133,6 +143,9 @@ def _create(path: str, spec: Spec, points, cap: int, versions: dict) -> None:
             netcdf.empty(bg, "generations", (P,), "i8", 0, (bp,))
             netcdf.empty(bg, "stop", (P,), netcdf.string_dtype(), "", (bp,))
             netcdf.empty(bg, "done", (P,), "i1", 0, (bp,))
+            for k in REEVAL:  # the best re-evaluated on fresh rollouts
+                netcdf.empty(bg, f"reeval_{k}", (P,), "f8", np.nan, (bp,),
+                             units="1" if k in ("n", "survival") else _metric_unit(spec))
             bm = bg.create_group("metrics")
             mp = netcdf.scale(bm, "point", np.arange(P, dtype=np.int64), long_name="outer grid point")
             for m in _metrics(spec):
@@ -264,6 +277,9 @@ def write_best(f, p: int, pr: PointResult) -> None:
     B["stop"][p] = json.dumps(list(pr.stop))
     for k, v in pr.metrics.items():
         B["metrics"][k][p] = np.asarray(v).astype(B["metrics"][k].dtype)
+    for k, v in pr.reeval.items():
+        if f"reeval_{k}" in B:  # files of an older version have none
+            B[f"reeval_{k}"][p] = float(v)
     f.flush()
     B["done"][p] = 1
     f.flush()
@@ -281,7 +297,9 @@ def read_best(f, labels) -> list[PointResult]:
         out.append(PointResult(p, label, np.asarray(B["x"][p]), float(B["cost"][p]),
                                int(B["evals"][p]), int(B["generations"][p]),
                                tuple(json.loads(_text(B["stop"][p]) or "[]")),
-                               {k: B["metrics"][k][p] for k in B["metrics"] if k != "point"}))
+                               {k: B["metrics"][k][p] for k in B["metrics"] if k != "point"},
+                               {k: float(B[f"reeval_{k}"][p]) for k in REEVAL
+                                if f"reeval_{k}" in B and np.isfinite(B[f"reeval_n"][p])}))
     return out
 
 

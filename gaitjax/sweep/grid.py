@@ -110,9 +110,16 @@ def randomized(spec: Spec, indices: np.ndarray | None = None) -> dict[str, np.nd
     """
     runs = (np.arange(spec.n_runs, dtype=np.int64) if indices is None
             else _check_indices(indices, spec.n_runs))
+    return draws(spec.randomize, spec.seed, runs)
+
+
+def draws(randomize, seed: int, runs: np.ndarray) -> dict[str, np.ndarray]:
+    """The draws of ``[randomize]`` entries for any run numbers ``runs`` (int (m,)) under
+    ``seed`` (:func:`randomized`; optimisations number their rollouts by archive row)."""
+    runs = np.asarray(runs, dtype=np.int64)
     out = {}
-    for r in spec.randomize:
-        u = _uniforms(spec.seed, r.param, runs)
+    for r in randomize:
+        u = _uniforms(seed, r.param, runs)
         if r.dist == "uniform":
             v = r.a + (r.b - r.a) * u
         elif r.dist == "loguniform":
@@ -123,7 +130,7 @@ def randomized(spec: Spec, indices: np.ndarray | None = None) -> dict[str, np.nd
             vals = np.asarray(r.values, np.float64)
             v = vals[np.minimum((u * len(vals)).astype(np.int64), len(vals) - 1)]
         else:  # normal: Box-Muller from two streams, clipped to the parameter's range
-            u2 = _uniforms(spec.seed, r.param, runs, stream=1)
+            u2 = _uniforms(seed, r.param, runs, stream=1)
             v = r.a + r.b * np.sqrt(-2.0 * np.log1p(-u)) * np.cos(2.0 * np.pi * u2)
             lo = -np.inf if r.spec is None or r.spec.lo is None else r.spec.lo
             hi = np.inf if r.spec is None or r.spec.hi is None else r.spec.hi

@@ -59,6 +59,28 @@ left/right symmetry)::
     restart_from = "init"      # CMA-ES restarts start at init, or "random": uniform in the box
     instances = 1              # independent runs per outer point, evaluated together in one
                                # batch a round; max_evals is shared between them
+    objective = "mean"         # with [replicates] n: a sample's cost from its n rollouts:
+                               # "mean" (or "median") over the survivors times
+                               # 1 + survival_penalty x (fraction failed), or "quantile" (failed
+                               # rollouts +inf); max_evals counts samples (n rollouts each)
+    quantile = 0.75
+    survival_penalty = 1.0
+    reevaluate = 32            # the best of each point is re-evaluated on this many fresh
+                               # rollouts and reported with its interval (0: not)
+
+Replicates and randomisation (any spec)::
+
+    [replicates]
+    n = 8                      # rollouts per cell (or optimiser sample), independent keys
+    resamples = 2000           # bootstrap resamples of the per-cell intervals
+    level = 0.95               # their confidence level
+
+    [randomize]                # drawn afresh for every rollout
+    ground.friction = [0.8, 1.2]              # uniform on [low, high]
+    servo.kp = {normal = [20, 2]}             # mean, sd; clipped to the parameter's range
+    servo.kd = {loguniform = [0.1, 1.0]}
+    terrain.patch = {integers = [0, 999]}     # a fresh patch of bumps per rollout
+    terrain.kind = {choice = ["linoleum", "grass"]}
 
 Every mistake in a spec raises :class:`~gaitjax.errors.UserError` with a one-line message that
 starts with the file name (``<spec>`` for text without a file).
@@ -97,7 +119,15 @@ RESTARTS = ("none", "ipop", "bipop")
 #: simplex edge, as a fraction of each free range; the RHex seed starts Nelder-Mead small).
 OPTIMIZE_DEFAULTS = {"method": "cmaes", "metric": "cot", "sigma0": 0.25, "max_evals": 1000,
                      "popsize": 0, "restarts": "none", "repeats": 1, "timeout": 0.0,
-                     "generations": 0, "restart_from": "init", "instances": 1}
+                     "generations": 0, "restart_from": "init", "instances": 1,
+                     "objective": "mean", "quantile": 0.75, "survival_penalty": 1.0,
+                     "reevaluate": 32}
+#: what a sample's replicates are reduced to (a spec with [replicates]; see
+#: :func:`gaitjax.optimize.run.replicate_objective`)
+OBJECTIVES = ("mean", "median", "quantile")
+#: ``[optimize]`` keys that only specs setting them (to other than the default) carry in their
+#: content, so that files of specs written before the keys existed keep their hash
+_OPTIONAL_OPTIMIZE = ("instances", "objective", "quantile", "survival_penalty", "reevaluate")
 
 #: ``[replicates]`` keys and their defaults: rollouts per cell, bootstrap resamples of the
 #: per-cell intervals, and their confidence level (see :mod:`gaitjax.stats`)
@@ -219,11 +249,14 @@ class Optimize:
     generations: int = 0
     restart_from: str = "init"
     instances: int = 1
+    objective: str = "mean"
+    quantile: float = 0.75
+    survival_penalty: float = 1.0
+    reevaluate: int = 32
 
     def content(self) -> dict:
-        # ``instances`` only where set: files of specs written before it existed keep their hash
         return {k: getattr(self, k) for k in OPTIMIZE_DEFAULTS
-                if k != "instances" or self.instances != 1}
+                if k not in _OPTIONAL_OPTIMIZE or getattr(self, k) != OPTIMIZE_DEFAULTS[k]}
 
 
 @dataclass(frozen=True)
@@ -785,6 +818,13 @@ def _parse_optimize(table, params: ParamSet, fail) -> Optimize:
         fail("[optimize]: 'popsize' must be 0 (default) or at least 2, got 1")
     max_evals = number("max_evals", 0, integer=True)
     instances = number("instances", 0, integer=True)
+    if v["objective"] not in OBJECTIVES:
+        fail(f"[optimize]: unknown objective {v['objective']!r} (valid: {', '.join(OBJECTIVES)})")
+    quantile = number("quantile", 0.0)
+    if quantile >= 1:
+        fail(f"[optimize]: 'quantile' must lie in (0, 1), got {quantile:g}")
+    penalty = number("survival_penalty", 0.0, strict=False)
+    reevaluate = number("reevaluate", 0, integer=True, strict=False)
     if instances > max_evals:
         fail(f"[optimize]: 'instances' ({instances}) exceeds 'max_evals' ({max_evals}): "
              "each run needs rollouts of its own")
@@ -793,7 +833,9 @@ def _parse_optimize(table, params: ParamSet, fail) -> Optimize:
                     restarts=v["restarts"], repeats=number("repeats", 0, integer=True),
                     timeout=number("timeout", 0.0, strict=False),
                     generations=number("generations", 0, integer=True, strict=False),
-                    restart_from=v["restart_from"], instances=instances)
+                    restart_from=v["restart_from"], instances=instances,
+                    objective=v["objective"], quantile=quantile, survival_penalty=penalty,
+                    reevaluate=reevaluate)
 
 
 def _robot(doc: dict, valid: list[str], path: str | None, fail) -> str:
