@@ -19,6 +19,11 @@ class Region:
     value: float  #: the region's minimum
     point: dict  #: axis name -> coordinate of the minimum
     gait: str  #: footfall pattern at the minimum (ellipse gaits), or ""
+    lo: float | None = None  #: replicated files: the interval of the minimum's value
+    hi: float | None = None
+    survival: float | None = None  #: replicated files: the minimum cell's survival
+    plausible: int = 0  #: replicated files: cells of the region whose interval reaches the
+    #: minimum's (not distinguishable from the best at the file's confidence level)
 
 
 def connected_regions(mask: np.ndarray, wrap_y: bool = False) -> list[np.ndarray]:
@@ -47,15 +52,24 @@ def connected_regions(mask: np.ndarray, wrap_y: bool = False) -> list[np.ndarray
 
 
 def low_cost_regions(path, metric: str = "cot", factor: float = 2.0, x: str | None = None,
-                     y: str | None = None, min_size: int = 1) -> list[Region]:
+                     y: str | None = None, min_size: int = 1, stat: str | None = None,
+                     min_survival: float = 0.5) -> list[Region]:
     """Regions where ``metric`` is within ``factor`` of its panel minimum, best first per panel.
 
     The two numeric axes with the most points are x and y (as in the heat maps); any other axis
-    makes panels. An axis whose values span [0, 2 pi) (a phase) is treated as periodic.
+    makes panels. An axis whose values span [0, 2 pi) (a phase) is treated as periodic. Failed
+    cells never belong to a region. In a replicated file a cell is its ``stat`` (mean by
+    default) over its surviving replicates and belongs to a region only when at least
+    ``min_survival`` of them survived; each region's minimum carries its interval and survival,
+    and ``plausible`` counts the region's cells whose interval reaches down to the minimum's
+    upper end (cells the replicates cannot tell from the best).
     """
+    from gaitjax.errors import UserError
     from gaitjax.gaits.ellipse import gait_name
 
-    d = load_results(path, metric)
+    if not factor > 0:
+        raise UserError(f"--factor must be > 0 (cells within factor x the minimum), got {factor:g}")
+    d = load_results(path, metric, stat, min_survival)
     names = [a.name for a in d.axes]
     axes = {a.name: a.coords for a in d.axes}
     numeric = [a.name for a in d.axes if not a.is_choice]
@@ -68,11 +82,18 @@ def low_cost_regions(path, metric: str = "cot", factor: float = 2.0, x: str | No
     wrap = len(yv) > 2 and yv[0] == 0 and abs(yv[-1] + (yv[1] - yv[0]) - 2 * np.pi) < 1e-6
     attrs = d.attrs
     regions = []
+    elig = d.eligible()
+
+    def cut(a, combo):
+        sel: list = [slice(None)] * len(names)
+        for i, k in zip(others, combo):
+            sel[i] = k
+        g = a[tuple(sel)]
+        return g.T if xi > yi else g  # rows x, columns y
+
     for panel, combo in panels_of(d, others):
-        grid, _ = d.panel(others, combo)
-        if xi > yi:  # rows x, columns y
-            grid = grid.T
-        finite = np.isfinite(grid)
+        grid = cut(d.values, combo)
+        finite = np.isfinite(grid) & cut(elig, combo)
         if not finite.any():
             continue
         best = grid[finite].min()
@@ -88,6 +109,14 @@ def low_cost_regions(path, metric: str = "cot", factor: float = 2.0, x: str | No
                     "ellipse.symmetry", 1.0))
                 sym = {"symmetric": 0.0, "antisymmetric": 1.0}.get(sym, sym)
                 gait = gait_name(float(sym), point["ellipse.lag"])
-            regions.append(Region(panel, int(comp.sum()), float(masked[i, j]), point, gait))
+            lo = hi = surv = None
+            plausible = 0
+            if d.lo is not None:
+                lo_g, hi_g = cut(d.lo, combo), cut(d.hi, combo)
+                lo, hi = float(lo_g[i, j]), float(hi_g[i, j])
+                surv = float(cut(d.survival, combo)[i, j])
+                plausible = int(np.sum(comp & (lo_g <= hi))) if np.isfinite(hi) else 0
+            regions.append(Region(panel, int(comp.sum()), float(masked[i, j]), point, gait,
+                                  lo, hi, surv, plausible))
     regions.sort(key=lambda r: (tuple(str(v) for v in r.panel.values()), r.value))
     return regions

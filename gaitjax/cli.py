@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -261,13 +262,35 @@ def cmd_regions(a) -> int:
 
     if not Path(a.results).is_file():
         raise UserError(f"{a.results}: no such file")
-    regions = low_cost_regions(a.results, metric=a.metric, factor=a.factor, min_size=a.min_size)
+    regions = low_cost_regions(a.results, metric=a.metric, factor=a.factor, min_size=a.min_size,
+                               stat=a.stat, min_survival=a.min_survival)
     if not regions:
         print(f"{a.results}: no finite {a.metric}")
     for r in regions:
         panel = ", ".join(f"{k}={v}" for k, v in r.panel.items()) or "all"
         at = ", ".join(f"{k}={v:.4g}" for k, v in r.point.items() if k not in r.panel)
-        print(f"[{panel}] {a.metric} {r.value:.4g} at {at} ({r.size} cells){' ' + r.gait if r.gait else ''}")
+        ci = ""
+        if r.lo is not None and math.isfinite(r.lo) and math.isfinite(r.hi):
+            ci = (f" [{r.lo:.4g}, {r.hi:.4g}], survival {r.survival:.0%}, {r.plausible} cells "
+                  "not distinguishable from it")
+        print(f"[{panel}] {a.metric} {r.value:.4g}{ci} at {at} ({r.size} cells)"
+              f"{' ' + r.gait if r.gait else ''}")
+    return 0
+
+
+def cmd_compare(a) -> int:
+    from gaitjax.compare import compare_figure, compare_files
+    from gaitjax.plot import save_png
+
+    for path in (a.a, a.b):
+        if not Path(path).is_file():
+            raise UserError(f"{path}: no such file")
+    c = compare_files(a.a, a.b, metric=a.metric, stat=a.stat, level=a.level,
+                      resamples=a.resamples, seed=a.seed, fdr=not a.no_fdr)
+    for line in c.lines():
+        print(line)
+    png = a.output or (str(Path(a.b).with_suffix("")) + f"_vs_{Path(a.a).stem}_{a.metric}.png")
+    print(save_png(compare_figure(c, x=a.x, y=a.y), png))
     return 0
 
 
@@ -424,6 +447,24 @@ def build_parser() -> argparse.ArgumentParser:
     _stat_args(s)
     s.set_defaults(func=cmd_plot)
 
+    s = sub.add_parser("compare", help="two replicated maps cell by cell: differences, "
+                       "permutation tests, survival")
+    s.add_argument("a", metavar="A.h5")
+    s.add_argument("b", metavar="B.h5")
+    s.add_argument("--metric", default="cot")
+    s.add_argument("--stat", choices=("mean", "median"), default="mean",
+                   help="the statistic compared (over surviving replicates)")
+    s.add_argument("--level", type=float, default=0.95, help="confidence level (default 0.95)")
+    s.add_argument("--resamples", type=int, default=2000,
+                   help="permutations and bootstrap resamples per cell (default 2000)")
+    s.add_argument("--seed", type=int, default=0, help="seed of the resampling (default 0)")
+    s.add_argument("--no-fdr", action="store_true",
+                   help="raw p-values (default: Benjamini-Hochberg over the cells)")
+    s.add_argument("-o", "--output", help="PNG (default: <B>_vs_<A>_<metric>.png)")
+    s.add_argument("--x", help="axis on x")
+    s.add_argument("--y", help="axis on y")
+    s.set_defaults(func=cmd_compare)
+
     s = sub.add_parser("info", help="what a results file holds")
     s.add_argument("results")
     s.set_defaults(func=cmd_info)
@@ -433,6 +474,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--metric", default="cot")
     s.add_argument("--factor", type=float, default=2.0, help="region: within this factor of the panel minimum")
     s.add_argument("--min-size", type=int, default=1, help="ignore regions of fewer cells")
+    _stat_args(s)
     s.set_defaults(func=cmd_regions)
 
     from gaitjax.studies import STUDIES

@@ -348,9 +348,8 @@ def run_optimize(spec: Spec, out: str, *, overwrite: bool = False, progress: boo
                     raise RuntimeError(f"archive rows of {pt.label!r} do not match the runs")
                 store.write_columns(f, pt.row0, archive_columns(pt, mine))
                 finished.append((pt, mine, pt.result(mine, list(stored_metrics))))
-            if o.reevaluate and not stop.stop:
-                reevaluate_best(spec, bev, [(pt, pr) for pt, _, pr in finished], names,
-                                per_device[0], counters)
+            if not stop.stop:
+                reevaluate_best(spec, bev, finished, names, per_device[0], counters)
             for pt, mine, pr in finished:
                 results[pt.index] = pr
                 if stop.stop and any("callback" in r.stop for _, r in mine):
@@ -459,22 +458,44 @@ def reeval_seed(seed: int) -> int:
 
 
 def reevaluate_best(spec: Spec, bev, finished, names, per_device: int, counters) -> None:
-    """Re-evaluate each point's best sample on ``[optimize] reevaluate`` fresh rollouts (one
-    batch for all points) and set ``pr.reeval`` to their mean, interval and survival."""
+    """Re-evaluate each independent run's best sample on ``[optimize] reevaluate`` fresh
+    rollouts (one batch for every run of every point) and fill ``pr.runs``; each point reports
+    the run whose best re-evaluates lowest (``pr.x``, ``pr.reeval``), never a lucky draw.
+
+    ``finished``: ``[(point, its runs [(instance, RunResult)], PointResult)]``.
+    """
     from gaitjax import stats
     from gaitjax.rollout import rollout_keys
     from gaitjax.sweep.grid import draws
 
     R = spec.optimize.reevaluate
-    todo = [(pt, pr) for pt, pr in finished if np.all(np.isfinite(pr.x))]
-    if not todo or R <= 0:
+    K = spec.optimize.instances
+    cands = []  # (point, pr, instance, x, cost)
+    for pt, mine, pr in finished:
+        for i, _ in mine:
+            segs = pt.of_run(i)
+            if not segs:
+                continue
+            X = np.concatenate([sg[2] for sg in segs])
+            c = np.concatenate([sg[3] for sg in segs])
+            ib = _best_row(c)
+            mets = ({k: np.concatenate([sg[4][k] for sg in segs])[ib] for k in segs[0][4]}
+                    if ib is not None else {})
+            pr.runs.append({"x": X[ib] if ib is not None else np.full(len(names), np.nan),
+                            "cost": float(c[ib]) if ib is not None else math.inf,
+                            "reeval": {}, "metrics": mets})
+            if ib is not None:
+                cands.append((pt, pr, i, pr.runs[-1]))
+    if not cands or R <= 0:
         return
-    m = len(todo)
-    flat = {name: np.concatenate([np.full(R, pt.base[name]) for pt, _ in todo])
-            for name in todo[0][0].base}
+    m = len(cands)
+    base_names = list(cands[0][0].base)
+    flat = {name: np.concatenate([np.full(R, pt.base[name]) for pt, *_ in cands])
+            for name in base_names}
     for j, name in enumerate(names):
-        flat[name] = np.repeat([pr.x[j] for _, pr in todo], R)
-    runs = np.concatenate([pt.index * R + np.arange(R) for pt, _ in todo])
+        flat[name] = np.repeat([run["x"][j] for *_, run in cands], R)
+    # fresh rollouts: another seed stream, numbered by (point, run, rollout)
+    runs = np.concatenate([(pt.index * K + i) * R + np.arange(R) for pt, _, i, _ in cands])
     seed = reeval_seed(spec.seed)
     flat.update(draws(spec.randomize, seed, runs))
     done = bev.evaluate(bev.rows(flat, rollout_keys(seed, runs)), per_device)
@@ -489,10 +510,21 @@ def reevaluate_best(spec: Spec, bev, finished, names, per_device: int, counters)
     resamples = spec.replicates.resamples if spec.replicates is not None else 2000
     red = stats.reduce_replicates(np.where(ok, cost, 0.0), ok, resamples=resamples, seed=seed,
                                   level=level)
-    for i, (_, pr) in enumerate(todo):
-        pr.reeval.update({"n": float(R), "survival": float(alive[i].mean()),
-                          **{k: float(red[k][i]) for k in ("mean", "mean_lo", "mean_hi",
-                                                            "median", "median_lo", "median_hi")}})
+    best: dict[int, tuple[float, int]] = {}
+    for j, (pt, pr, i, run) in enumerate(cands):
+        r = {"n": float(R), "survival": float(alive[j].mean()),
+             **{k: float(red[k][j]) for k in ("mean", "mean_lo", "mean_hi", "median",
+                                               "median_lo", "median_hi")}}
+        run["reeval"] = r
+        score = r["mean"] * (1.0 + spec.optimize.survival_penalty * (1.0 - r["survival"]))
+        score = score if np.isfinite(score) else math.inf
+        if pt.index not in best or score < best[pt.index][0]:
+            best[pt.index] = (score, j)
+    for pidx, (_, j) in best.items():
+        pt, pr, i, run = cands[j]
+        pr.x, pr.cost, pr.reeval = np.asarray(run["x"]), float(run["cost"]), dict(run["reeval"])
+        if run["metrics"]:
+            pr.metrics = dict(run["metrics"])
 
 
 #: how a failed rollout (cost inf) is ranked for the optimiser: after every finite cost, and

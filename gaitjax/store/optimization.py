@@ -54,6 +54,8 @@ class PointResult:
     metrics: dict = field(default_factory=dict)
     #: the best sample re-evaluated on fresh rollouts (:data:`REEVAL`), empty when not done
     reeval: dict = field(default_factory=dict)
+    #: each independent run's best: ``{"x", "cost", "reeval": {...}}`` (``instances`` of them)
+    runs: list = field(default_factory=list)
 
 
 #: what the re-evaluation of each point's best stores, ``best/reeval_<key>``
@@ -145,6 +147,15 @@ def _create(path: str, spec: Spec, points, cap: int, versions: dict) -> None:
             netcdf.empty(bg, "done", (P,), "i1", 0, (bp,))
             for k in REEVAL:  # the best re-evaluated on fresh rollouts
                 netcdf.empty(bg, f"reeval_{k}", (P,), "f8", np.nan, (bp,),
+                             units="1" if k in ("n", "survival") else _metric_unit(spec))
+            # each independent run's best, and it re-evaluated (how reliable one run is)
+            K = spec.optimize.instances
+            ri = netcdf.scale(bg, "instance", np.arange(K, dtype=np.int64),
+                              long_name="independent run of the point")
+            netcdf.empty(bg, "run_x", (P, K, n), "f8", np.nan, (bp, ri, bfr))
+            netcdf.empty(bg, "run_cost", (P, K), "f8", np.inf, (bp, ri))
+            for k in REEVAL:
+                netcdf.empty(bg, f"run_reeval_{k}", (P, K), "f8", np.nan, (bp, ri),
                              units="1" if k in ("n", "survival") else _metric_unit(spec))
             bm = bg.create_group("metrics")
             mp = netcdf.scale(bm, "point", np.arange(P, dtype=np.int64), long_name="outer grid point")
@@ -280,6 +291,14 @@ def write_best(f, p: int, pr: PointResult) -> None:
     for k, v in pr.reeval.items():
         if f"reeval_{k}" in B:  # files of an older version have none
             B[f"reeval_{k}"][p] = float(v)
+    for i, run in enumerate(pr.runs):
+        if "run_x" not in B or i >= B["run_x"].shape[1]:
+            break
+        B["run_x"][p, i] = run["x"]
+        B["run_cost"][p, i] = run["cost"]
+        for k in REEVAL:
+            if k in run.get("reeval", {}):
+                B[f"run_reeval_{k}"][p, i] = float(run["reeval"][k])
     f.flush()
     B["done"][p] = 1
     f.flush()
