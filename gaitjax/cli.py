@@ -305,8 +305,10 @@ def cmd_study(a) -> int:
 def cmd_check(a) -> int:
     spec = _load(a.spec)
     what = "outer grid" if spec.is_optimization else "grid"
-    print(f"{a.spec}: ok: {spec.robot} / {spec.gait}, {what} {' x '.join(map(str, spec.shape)) or '1'}"
-          f" = {spec.size} {'optimisations' if spec.is_optimization else 'rollouts'} of {spec.duration:g} s (settle {spec.settle:g} s), seed {spec.seed}")
+    size = (f"{what} {' x '.join(map(str, spec.shape)) or '1'} = {spec.size} optimisations"
+            if spec.is_optimization else spec.describe_size())
+    print(f"{a.spec}: ok: {spec.robot} / {spec.gait}, {size} of {spec.duration:g} s (settle "
+          f"{spec.settle:g} s), seed {spec.seed}")
     for ax in spec.axes:
         print(f"  {ax.param}: {ax.size} values")
     if spec.replicated:

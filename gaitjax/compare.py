@@ -124,7 +124,7 @@ def compare_files(a, b, metric: str = "cot", *, stat: str = "mean", level: float
     cells["survival_a"] = alive_a.mean(-1)
     cells["survival_b"] = alive_b.mean(-1)
     cells["survival_p"] = stats.fisher_exact_p(alive_a.sum(-1), na, alive_b.sum(-1), nb)
-    summary = stats.summarize_comparison(cells, level=level)
+    summary = stats.summarize_comparison(cells)
     return Comparison(a, b, metric, stat, cells, summary, level, fdr, (na, nb))
 
 

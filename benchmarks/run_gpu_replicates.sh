@@ -1,0 +1,40 @@
+#!/bin/bash
+# GPU calls for replicated maps (run from the repo root, carry [".whl"]):
+#   PHASE=grid  : the Minitaur refined grid with 8 replicates (sweeps/minitaur_refined_replicates
+#                 .toml) at seeds 0 and 1, each timed end to end, then gaitjax compare, plots, regions
+#   PHASE=cmaes : CMA-ES on the replicate-mean cost (sweeps/minitaur_refined_cmaes_replicates.toml)
+#                 at n = $NS replicates per sample with the same rollouts per run (2400), 10 runs
+#                 per symmetry each; every run's best re-evaluated on 32 fresh rollouts
+# env: OUT (results), SITE=/tmp/site, NS="1 2 4 8". Logs: $OUT/<phase>.log.
+set -u
+cd "$(dirname "$0")/.." || exit 1
+OUT=${OUT:-/tmp/rep_out}; SITE=${SITE:-/tmp/site}; PHASE=${PHASE:-grid}; NS=${NS:-1 2 4 8}
+mkdir -p "$OUT"
+export PYTHONUNBUFFERED=1 TF_CPP_MIN_LOG_LEVEL=2
+LOG=$OUT/$PHASE.log
+if ls .whl/*.whl >/dev/null 2>&1; then
+  python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade --target "$SITE" \
+    .whl/*.whl 2>&1 | grep -v "Running pip as the 'root' user" | tee -a "$LOG"
+fi
+export PYTHONPATH=$SITE:$PWD
+nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv 2>&1 | tee -a "$LOG"
+python3 -c "import jax, jaxlib, mujoco, numpy; print('jax', jax.__version__, 'jaxlib', jaxlib.__version__, 'mujoco', mujoco.__version__, 'numpy', numpy.__version__, jax.devices())" 2>&1 | grep -v -i warp | tee -a "$LOG"
+G="python3 -m gaitjax.cli"
+t() { local t0=$(date +%s.%N); "$@" 2>&1 | grep -v -i warp | tee -a "$LOG"; echo "== $(echo "$(date +%s.%N) - $t0" | bc) s: $*" | tee -a "$LOG"; }
+if [ "$PHASE" = grid ]; then
+  for s in 0 1; do
+    t $G sweep sweeps/minitaur_refined_replicates.toml --seed $s -o "$OUT/refined_rep_s$s.h5" -q
+  done
+  t $G compare "$OUT/refined_rep_s0.h5" "$OUT/refined_rep_s1.h5" -o "$OUT/refined_rep_s1_vs_s0.png"
+  for st in mean survival ci; do
+    t $G plot "$OUT/refined_rep_s0.h5" --stat $st -o "$OUT/refined_rep_s0_$st.png"
+  done
+  t $G regions "$OUT/refined_rep_s0.h5" --min-size 2
+else
+  for n in $NS; do
+    spec=$OUT/cmaes_n$n.toml
+    sed -e "s/^max_evals = .*/max_evals = $((24000 / n))/" -e "s/^n = .*/n = $n/" \
+      sweeps/minitaur_refined_cmaes_replicates.toml > "$spec"
+    t $G optimize "$spec" -o "$OUT/cmaes_n$n.h5" -q
+  done
+fi
