@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,28 +21,30 @@ class Region:
 
 
 def connected_regions(mask: np.ndarray, wrap_y: bool = False) -> list[np.ndarray]:
-    """4-connected components of a 2-D boolean mask (optionally periodic along axis 1)."""
-    seen = np.zeros_like(mask, dtype=bool)
-    out = []
-    nx, ny = mask.shape
-    for i0, j0 in zip(*np.nonzero(mask)):
-        if seen[i0, j0]:
-            continue
-        comp = np.zeros_like(mask, dtype=bool)
-        q = deque([(i0, j0)])
-        seen[i0, j0] = True
-        while q:
-            i, j = q.popleft()
-            comp[i, j] = True
-            for di, dj in ((1, 0), (-1, 0), (0, 1), (0, -1)):
-                a, b = i + di, j + dj
-                if wrap_y:
-                    b %= ny
-                if 0 <= a < nx and 0 <= b < ny and mask[a, b] and not seen[a, b]:
-                    seen[a, b] = True
-                    q.append((a, b))
-        out.append(comp)
-    return out
+    """4-connected components of a 2-D boolean mask (optionally periodic along axis 1), each a
+    boolean mask of the shape of ``mask``, in the order of their first cell (C order).
+
+    ``scipy.ndimage.label`` labels the plane; with ``wrap_y``, labels that touch across the seam
+    (column 0 and the last column of a row) are merged as the connected components
+    (``scipy.sparse.csgraph``) of the graph of those contacts.
+    """
+    from scipy import ndimage
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    mask = np.asarray(mask, dtype=bool)
+    labels, n = ndimage.label(mask)  # the default structure: 4-connectivity
+    if n == 0:
+        return []
+    if wrap_y and mask.shape[1] > 1:
+        a, b = labels[:, 0], labels[:, -1]
+        touch = (a > 0) & (b > 0)
+        graph = coo_matrix((np.ones(int(touch.sum())), (a[touch] - 1, b[touch] - 1)), shape=(n, n))
+        _, merged = connected_components(graph, directed=False)
+        labels = np.where(labels > 0, merged[labels - 1] + 1, 0)
+    ids, first = np.unique(labels.ravel(), return_index=True)
+    order = [int(i) for i in ids[np.argsort(first)] if i > 0]
+    return [labels == i for i in order]
 
 
 def low_cost_regions(path, metric: str = "cot", factor: float = 2.0, x: str | None = None,

@@ -261,12 +261,9 @@ def cmd_regions(a) -> int:
     if not Path(a.results).is_file():
         raise UserError(f"{a.results}: no such file")
     regions = low_cost_regions(a.results, metric=a.metric, factor=a.factor, min_size=a.min_size)
-    if not regions:
-        print(f"{a.results}: no finite {a.metric}")
-    for r in regions:
-        panel = ", ".join(f"{k}={v}" for k, v in r.panel.items()) or "all"
-        at = ", ".join(f"{k}={v:.4g}" for k, v in r.point.items() if k not in r.panel)
-        print(f"[{panel}] {a.metric} {r.value:.4g} at {at} ({r.size} cells){' ' + r.gait if r.gait else ''}")
+    from gaitjax.tables import regions_table
+
+    print(regions_table(regions, a.metric) if regions else f"{a.results}: no finite {a.metric}")
     return 0
 
 
@@ -307,14 +304,10 @@ def cmd_params(a) -> int:
                 if a.gait:  # asked for this pair: say why it does not fit
                     raise
                 continue  # listing everything: only the pairs that fit
+            from gaitjax.tables import params_table
+
             print(f"{r} / {g}:")
-            for s in ps.specs:
-                rng = ""
-                if s.choices:
-                    rng = "one of " + ", ".join(s.choices)
-                elif s.lo is not None or s.hi is not None:
-                    rng = f"[{s.lo:g}, {s.hi:g}]"
-                print(f"  {s.name:<18} default {s.default!s:<14} {s.unit:<12} {rng:<18} {s.doc}")
+            print(params_table(ps.specs))
     return 0
 
 

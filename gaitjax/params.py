@@ -26,7 +26,9 @@ class ParamSpec:
     Attributes:
       name: dotted name, ``component.leaf``.
       default: value used when a sweep neither fixes nor sweeps it (a number, or a choice label).
-      unit: SI unit string for plots and HDF5 (``"s"``, ``"rad"``, ``"N m/rad"``, ``"1"``).
+      unit: SI unit string for plots and HDF5 (``"s"``, ``"rad"``, ``"N m/rad"``, ``"1"``) that
+        UDUNITS-2 parses (the CF conventions' units, checked by the test suite); a multiple of a
+        robot's length or any other pure number is ``"1"``, its ``doc`` saying of what.
       lo, hi: closed bounds a value must respect (``None`` for unbounded).
       doc: one line for ``gaitjax params`` and error messages.
       choices: for a discrete parameter, label -> numeric value passed to the pure function.
@@ -86,7 +88,7 @@ class MetricSpec:
     """
 
     name: str
-    unit: str
+    unit: str  #: UDUNITS-2 unit string, as ParamSpec.unit (``"1"`` for a pure number)
     doc: str
     kind: str = "float"
     lower_is_better: bool = True

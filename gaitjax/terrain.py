@@ -104,10 +104,10 @@ def terrain_params(pair_ids, *, default: str = "linoleum") -> tuple[ModelParam, 
         ModelParam(ParamSpec("terrain.kind", default, "1", doc="ground: linoleum (stiff, flat) or grass "
                              "(soft, lower friction, bumpy)", choices=KINDS), kind),
         ModelParam(ParamSpec("terrain.climb", 0.0, "rad", -math.pi / 3, math.pi / 3,
-                             "slope rising in the direction of travel (+x)", display=(math.pi / 180, "deg")),
+                             "slope rising in the direction of travel (+x)", display=(math.pi / 180, "degree")),
                    climb),
         ModelParam(ParamSpec("terrain.traverse", 0.0, "rad", -math.pi / 3, math.pi / 3,
-                             "slope rising to the robot's left (+y)", display=(math.pi / 180, "deg")),
+                             "slope rising to the robot's left (+y)", display=(math.pi / 180, "degree")),
                    traverse),
     )
 

@@ -40,9 +40,10 @@ def batch_params(rows):
 
 def assert_every_group_opens(path):
     """Every group of the file ``path`` (the root included) opens with plain
-    ``xarray.open_dataset(path, group=..., engine="h5netcdf")``: every variable on named netCDF
-    dimensions (dimension scales), none on the phony dimensions h5netcdf makes up otherwise.
-    Returns the groups' names."""
+    ``xarray.open_dataset(path, group=...)`` and the whole file with ``xarray.open_datatree(path)``,
+    no engine or other option given: every variable on named netCDF dimensions (dimension
+    scales), none on the phony dimensions h5netcdf makes up otherwise, and every ``units``
+    attribute a UDUNITS-2 unit. Returns the groups' names."""
     import h5py
     import xarray as xr
 
@@ -50,7 +51,23 @@ def assert_every_group_opens(path):
     with h5py.File(path, "r") as f:
         f.visit(lambda n: groups.append(n) if isinstance(f[n], h5py.Group) else None)
     for g in groups:
-        with xr.open_dataset(path, group=None if g == "/" else g, engine="h5netcdf") as ds:
+        with xr.open_dataset(path, group=None if g == "/" else g) as ds:
             phony = [d for d in ds.dims if str(d).startswith("phony_dim")]
             assert not phony, f"{path}: group {g} has variables without dimension scales"
+            for name, v in ds.variables.items():
+                if "units" in v.attrs:
+                    assert_udunits(v.attrs["units"], f"{path}: {g}/{name}")
+    with xr.open_datatree(path) as tree:
+        assert {n.path.lstrip("/") or "/" for n in tree.subtree} == {g.lstrip("/") or "/" for g in groups}
     return groups
+
+
+def assert_udunits(unit, what=""):
+    """``unit`` is a unit string UDUNITS-2 knows (cf_units parses it and it is not "unknown")."""
+    from cf_units import Unit
+
+    try:
+        u = Unit(str(unit))
+    except ValueError as e:
+        raise AssertionError(f"{what}: unit {unit!r} is not a UDUNITS-2 unit ({e})") from None
+    assert not u.is_unknown() and not u.is_no_unit(), f"{what}: unit {unit!r} is unknown"

@@ -5,6 +5,7 @@ One compiled quad3 evaluator (horizon 2 s, batch 16) serves the shipped sweep sp
 stand and trot checks."""
 
 import math
+import re
 import shutil
 import subprocess
 import sys
@@ -347,7 +348,7 @@ def test_check_and_params_accept_a_description_path(tmp_path):
     r = gaitjax("params", "models/examples/quad3.toml", "ellipse", cwd=ROOT)
     assert r.returncode == 0, r.stderr
     assert "ellipse.period" in r.stdout and "ground.friction" in r.stdout
-    assert "servo.kp           default 30.0" in r.stdout
+    assert re.search(r"^  servo\.kp +default 30\.0 ", r.stdout, re.M), r.stdout
 
 
 # ----------------------------------------------------------------------------------------------

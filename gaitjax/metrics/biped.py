@@ -32,7 +32,7 @@ WALK_METRICS = (
     MetricSpec("e_sup", "N m", "supplemented energy over the walk, biped eqs. (1)-(4)"),
     MetricSpec("e_sup_sag", "N m", "supplemented energy of the sagittal 2-D model"),
     MetricSpec("e_sup_lat", "N m", "supplemented energy of the lateral 2-D model"),
-    MetricSpec("e_step", "N m/step", "supplemented energy per step walked"),
+    MetricSpec("e_step", "N m", "supplemented energy per step walked"),
     MetricSpec("efficiency", "m/(N m)", "walk distance per supplemented energy (section 2.5)", lower_is_better=False),
     MetricSpec("steps_static", "1", "steps walked by the static walk", lower_is_better=False),
     MetricSpec("steps_mpg", "1", "steps walked by the multi-phase gait", lower_is_better=False),

@@ -356,9 +356,9 @@ def _make() -> Biped:
     course = (
         ParamSpec("course.x_switch", 100.0, "m", -10.0, 1000.0, "where the second surface begins (along the walk)"),
         ParamSpec("course.slope1", 0.0, "rad", -0.5, 0.5, "slope of the first surface, rising along the walk",
-                  display=(math.pi / 180, "deg")),
+                  display=(math.pi / 180, "degree")),
         ParamSpec("course.slope2", 0.0, "rad", -0.5, 0.5, "slope of the second surface",
-                  display=(math.pi / 180, "deg")),
+                  display=(math.pi / 180, "degree")),
         ParamSpec("course.soft1", 0.0, "1", 0.0, 1.0, "softness of the first surface (0 hard, 1 yielding)"),
         ParamSpec("course.soft2", 0.0, "1", 0.0, 1.0, "softness of the second surface"),
     )

@@ -251,7 +251,7 @@ def _make() -> Climber:
     mps = (
         ModelParam(ParamSpec("rise.wall", round(math.radians(75.0), 6), "rad", 0.0, math.radians(100.0),
                              "wall angle from horizontal (75 deg: the seed's test wall; 90 deg: vertical)",
-                             display=(math.pi / 180, "deg")), wall),
+                             display=(math.pi / 180, "degree")), wall),
         ModelParam(ParamSpec("rise.friction", 1.0, "1", 0.0, 5.0, "Coulomb friction of the feet on the wall"),
                    friction),
         ModelParam(ParamSpec("rise.grip", 18.0, "N", 0.0, 200.0,

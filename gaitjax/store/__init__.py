@@ -1,9 +1,11 @@
 """Every results file, written and read through one package; all netCDF-4 (HDF5 dimension
-scales, written with h5py) that ``xarray.open_dataset(path, engine="h5netcdf")`` opens without
-options (a file's groups with ``group=NAME``):
+scales, written with h5py) following the CF conventions (root attribute ``Conventions``, UDUNITS-2
+``units``), that ``xarray.open_dataset(path)`` and ``xarray.open_datatree(path)`` open without
+options (a file's groups with ``group=NAME``; xarray reads them through h5netcdf):
 
 - :mod:`~gaitjax.store.sweep`: a sweep's grid, chunk by chunk, resumable;
 - :mod:`~gaitjax.store.optimization`: an optimisation's archive, history and bests;
+- :mod:`~gaitjax.store.refine`: a gradient refinement's steps;
 - :mod:`~gaitjax.store.netcdf`: the dimension scales and variables every layout, the study
   files included, is built of;
 - :mod:`~gaitjax.store.panels`: a sweep file's metric as panels, for plots and analysis.

@@ -1,10 +1,22 @@
 """netCDF-4-compatible HDF5 written with h5py: dimension scales and the variables attached to them,
-so that ``xarray.open_dataset(path, group=..., engine="h5netcdf")`` opens each group with named
-dimensions, coordinates and units (used by the study commands' results files)."""
+so that ``xarray.open_dataset(path, group=...)`` (and ``xarray.open_datatree(path)``) opens each
+group with named dimensions, coordinates and units (used by every layout, the study commands'
+results files included), and the CF global attributes every results file's root carries
+(:func:`describe`: ``Conventions``, ``title``, ``source``, ``history``).
+
+Units are UDUNITS-2 strings (``"s"``, ``"N m/rad"``, ``"turn"``; ``"1"`` for a pure number,
+multiples of a robot's length included, whose meaning the ``long_name`` / ``description`` says),
+as the CF conventions ask."""
 
 from __future__ import annotations
 
+from datetime import datetime, timezone
+from typing import Mapping
+
 import numpy as np
+
+#: the version of the CF conventions the results files follow (root attribute ``Conventions``)
+CONVENTIONS = "CF-1.10"
 
 
 def dataset(g, name: str, values, compression=None):
@@ -41,6 +53,38 @@ def strict_json(obj) -> str:
         return x
 
     return json.dumps(clean(obj), allow_nan=False)
+
+
+def now() -> str:
+    """The time now, ISO 8601 UTC to the second (the stamp of a ``history`` line)."""
+    return datetime.now(timezone.utc).isoformat(timespec="seconds")
+
+
+def source(versions: Mapping | None = None) -> str:
+    """The CF ``source`` of a results file: the programs that computed it, with their versions
+    (``versions``: as :func:`gaitjax.versions.versions` returns; None: looked up now)."""
+    if versions is None:
+        from gaitjax.versions import package_version
+
+        versions = {k: package_version(k) for k in ("gaitjax", "jax", "mujoco-mjx")}
+    v = {k: str(x) for k, x in dict(versions).items()}
+    parts = [f"{label} {v[k]}" for k, label in (("jax", "JAX"), ("mujoco-mjx", "MuJoCo MJX"))
+             if k in v]
+    return f"gaitjax {v.get('gaitjax', 'unknown')}" + (f" ({', '.join(parts)})" if parts else "")
+
+
+def describe(f, title: str, versions: Mapping | None = None, history: str | None = None) -> None:
+    """The CF global attributes of the results file ``f`` (its root group): ``Conventions``,
+    ``title``, ``source`` (from ``versions``) and, given ``history``, that event appended to the
+    ``history`` attribute as a line stamped with the time now."""
+    a = f.attrs
+    a["Conventions"] = CONVENTIONS
+    a["title"] = title
+    a["source"] = source(versions)
+    if history:
+        old = a.get("history", "")
+        old = old.decode() if isinstance(old, bytes) else str(old)
+        a["history"] = (old + "\n" if old else "") + f"{now()} {history}"
 
 
 def set_attrs(d, attrs) -> None:

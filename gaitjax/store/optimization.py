@@ -1,8 +1,8 @@
 """The results file of ``gaitjax optimize``: layout, writing as the optimisation goes, reading.
 
 netCDF-4 (HDF5 dimension scales, written with h5py, ``gaitjax_kind = "optimize"``); the root
-holds the attributes and each group opens with ``xarray.open_dataset(path, group=NAME,
-engine="h5netcdf")``, no ``phony_dims`` needed:
+holds the attributes and each group opens with ``xarray.open_dataset(path, group=NAME)``, no
+``phony_dims`` needed:
 
 - ``archive/``: over ``row`` (N, preallocated: ``capacity`` attribute rows a point) and
   ``free`` (the free parameters' names): ``x`` (row, free) in their units, ``cost``,
@@ -16,7 +16,12 @@ engine="h5netcdf")``, no ``phony_dims`` needed:
 - ``points/``: the outer grid (``point``): ``label`` and one variable per axis (choice labels
   in attribute ``labels``);
 - root attributes: the spec text and its content hash, versions, free parameter names, units
-  and bounds, method, metric, capacity, seed, instances, complete.
+  and bounds, method, metric, capacity, seed, instances, complete; the CF globals Conventions,
+  title, source and history (:func:`gaitjax.store.netcdf.describe`).
+
+Every group opens with ``xarray.open_dataset(path, group=NAME)`` and the whole file with
+``xarray.open_datatree(path)``, without options: each variable lies on named dimensions, the
+free parameters' dotted names are the coordinate ``free`` of ``x`` and ``mean``.
 
 Kill safety as in a sweep file: storage is preallocated, so writes change raw data only; each
 write flushes its data, then marks it done and flushes again.
@@ -92,10 +97,15 @@ def _create(path: str, spec: Spec, points, cap: int, versions: dict) -> None:
             a["instances"] = np.int64(spec.optimize.instances)
             a["complete"] = np.int8(0)
             a["created"] = time.strftime("%Y-%m-%dT%H:%M:%S%z")
+            netcdf.describe(f, f"gaitjax optimisation {spec.name}: {spec.optimize.method} of "
+                            f"{', '.join(spec.free_names)} minimising {spec.optimize.metric}, "
+                            f"{spec.robot} / {spec.gait}", versions,
+                            history=f"created: {P} outer point(s), {cap} archive rows a point")
 
             def scales(g, rows_name, n_rows, row_doc):
                 r = netcdf.scale(g, rows_name, np.arange(n_rows, dtype=np.int64), long_name=row_doc)
-                return r, netcdf.scale(g, "free", free_names, long_name="free parameter")
+                return r, netcdf.scale(g, "free", free_names,
+                                       long_name="free parameter (dotted name)")
 
             pg = f.create_group("points")
             pp = netcdf.scale(pg, "point", np.arange(P, dtype=np.int64), long_name="outer grid point")
@@ -137,7 +147,8 @@ def _create(path: str, spec: Spec, points, cap: int, versions: dict) -> None:
             mp = netcdf.scale(bm, "point", np.arange(P, dtype=np.int64), long_name="outer grid point")
             for m in _metrics(spec):
                 flag = m.kind == "bool"
-                netcdf.empty(bm, m.name, (P,), "i1" if flag else "f8", 0 if flag else np.nan, (mp,))
+                netcdf.empty(bm, m.name, (P,), "i1" if flag else "f8", 0 if flag else np.nan, (mp,),
+                             units=m.unit)
         os.replace(tmp, path)
     except OSError as e:
         if os.path.exists(tmp):

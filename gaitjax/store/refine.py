@@ -1,9 +1,11 @@
 """The results file of ``gaitjax refine``: one group per outer point, netCDF-4.
 
 Root attributes: ``gaitjax_kind = "refine"``, the spec, free parameter names, metric, optimizer,
-lr, steps, seeds, start, versions, wall_s. Each ``point_<p>`` group (attribute ``label``) opens
-with ``xarray.open_dataset(path, group="point_000", engine="h5netcdf")``, dimensions ``row``
-(the start and every step's result, steps + 1), ``step`` (the steps) and ``free``:
+lr, steps, seeds, start, versions, wall_s; the CF globals Conventions, title, source and history
+(:func:`gaitjax.store.netcdf.describe`). The file opens with ``xarray.open_datatree(path)``; each
+``point_<p>`` group (attribute ``label``) with ``xarray.open_dataset(path, group="point_000")``,
+dimensions ``row`` (the start and every step's result, steps + 1), ``step`` (the steps) and
+``free`` (the free parameters' dotted names):
 
 - over (row, free): ``x`` (the parameters), ``grad_mean``, ``grad_std`` (per-seed gradients);
 - over (row): ``cost``, ``cost_std`` (mean and spread over the seeds), ``n_finite``, ``lr``;
@@ -40,6 +42,11 @@ def write_refine(path: str, attrs: dict, free: list[str], results) -> None:
             f.attrs["free"] = json.dumps(list(free))
             for k, v in attrs.items():
                 f.attrs[k] = json.dumps(v, sort_keys=True) if isinstance(v, dict) else v
+            versions = attrs.get("versions")
+            what = f" of {attrs['metric']}" if "metric" in attrs else ""
+            netcdf.describe(f, f"gaitjax refine: gradient refinement{what} over {', '.join(free)}",
+                            versions if isinstance(versions, dict) else None,
+                            history=f"created: {len(results)} point(s)")
             for p, r in enumerate(results):
                 g = f.create_group(f"point_{p:03d}")
                 g.attrs["label"] = r.label
@@ -49,7 +56,7 @@ def write_refine(path: str, attrs: dict, free: list[str], results) -> None:
                 step = netcdf.scale(g, "step", np.arange(1, n_step + 1, dtype=np.int64),
                                     long_name="gradient step")
                 fr = netcdf.scale(g, "free", np.array(list(free), dtype=object),
-                                  long_name="free parameter")
+                                  long_name="free parameter (dotted name)")
                 for k in _BY_ROW_FREE:
                     netcdf.variable(g, k, getattr(r, k), (row, fr))
                 for k in _BY_ROW:

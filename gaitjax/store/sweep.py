@@ -1,7 +1,7 @@
 """Results of one sweep in one HDF5 file, written chunk by chunk, readable as netCDF4.
 
-Layout (netCDF4-compatible HDF5, written with h5py; ``xarray.open_dataset(path,
-engine="h5netcdf")`` opens it with the axes as dimensions in grid order)::
+Layout (netCDF4-compatible HDF5, written with h5py; ``xarray.open_dataset(path)`` opens it with
+the axes as dimensions in grid order)::
 
     /<axis>           1-D coordinate of each axis, named by its dotted parameter name
                       (``ellipse.period``), an HDF5 dimension scale. float64 values in the
@@ -16,7 +16,8 @@ engine="h5netcdf")`` opens it with the axes as dimensions in grid order)::
     / (root attrs)    gaitjax_format, spec_text, spec_hash, spec_content (JSON), name,
                       description, robot, gait, seed, duration (s), settle (s), versions (JSON),
                       created (ISO 8601 UTC), complete (0/1), history (one line per event),
-                      axis_names and metric_names (JSON lists).
+                      axis_names and metric_names (JSON lists); the CF globals Conventions,
+                      title and source (:func:`gaitjax.store.netcdf.describe`).
 
 Dotted names work as HDF5 dataset names, netCDF dimension names and xarray variable names, so
 they are used unchanged. A sweep without axes stores every dataset as a scalar (shape ``()``),
@@ -54,6 +55,7 @@ import numpy as np
 
 from gaitjax.errors import UserError
 from gaitjax.params import MetricSpec
+from gaitjax.store import netcdf
 from gaitjax.store.sweep_read import (DONE, FORMAT, InUse, attr_value, in_use, is_lock_error,
                                       read_header, read_results, reason, str_attr)
 from gaitjax.sweep.spec import Spec, diff_specs
@@ -146,6 +148,7 @@ def _write_layout(f: h5py.File, spec: Spec, metrics: Sequence[MetricSpec],
     a["created"] = created
     a["complete"] = np.int8(0)
     a["history"] = f"{created} created: {spec.size} rollouts, shape {list(shape)}"
+    netcdf.describe(f, f"gaitjax sweep {spec.name}: {spec.robot} / {spec.gait}", versions)
 
 
 def estimated_size(spec: Spec, metrics: Sequence[MetricSpec]) -> int:

@@ -18,7 +18,7 @@ Every experiment is rows of one compiled :class:`~gaitjax.rollout.Evaluator` of 
 A trial's randomness: the initial base velocity (the rollout key), the torso mass (+-10 %) and
 the sole friction (0.7 to 1.0), drawn from the seed. Results go to one HDF5 file and PNG figures.
 The file is netCDF-4 (HDF5 dimension scales), so each group opens with
-``xr.open_dataset(path, group=NAME, engine="h5netcdf")``:
+``xr.open_dataset(path, group=NAME)``:
 
 - ``table1``, ``courses``: a dataset per metric over ``row`` (one rollout each), with the
   coordinates ``label`` ("gait/terrain" or "course/mode"), ``gait`` and ``terrain`` or
@@ -401,9 +401,8 @@ def main(argv=None, prog: str = "gaitjax study biped") -> int:
 
 
 def _run(a) -> None:
-    import json
-
     from gaitjax.store import netcdf
+    from gaitjax.tables import summary_table
 
     only = set(a.only or ("table1", "courses", "traces"))
     keys1 = ["walk_speed", "walk_time", "e_step", "e_sup_sag", "e_sup_lat", "e_sup", "efficiency"]
@@ -417,22 +416,22 @@ def _run(a) -> None:
         ev = evaluator(a.duration)
         for k, v in run_attrs.items():
             h5.attrs[k] = v
+        netcdf.describe(h5, "gaitjax study biped: the sensor-based gait generator's walks and courses",
+                        history=f"gaitjax study biped: {', '.join(sorted(only))}")
         if "table1" in only:
             print("Table 1", flush=True)
             rows, labels = table1_rows(a.trials, a.seed)
             res = run_rows(ev, rows, a.seed)
             s1 = summarise(res, labels, keys1)
             write_group(h5, "table1", res, labels, s1, label_names=("gait", "terrain"), attrs=run_attrs)
-            for k, v in s1.items():
-                print(f"  {k:16s} {json.dumps({kk: round(vv, 4) if isinstance(vv, float) else vv for kk, vv in v.items()})}")
+            print(summary_table(s1, first="gait/terrain"))
         if "courses" in only:
             print("Courses (Table 3)", flush=True)
             rows, labels = course_rows(a.trials, a.seed)
             res = run_rows(ev, rows, a.seed + 1000)
             s3 = summarise(res, labels, keys1 + ["steps_static", "steps_mpg", "steps_mlip", "transitions"])
             write_group(h5, "courses", res, labels, s3, label_names=("course", "mode"), attrs=run_attrs)
-            for k, v in s3.items():
-                print(f"  {k:16s} {json.dumps({kk: round(vv, 4) if isinstance(vv, float) else vv for kk, vv in v.items()})}")
+            print(summary_table(s3, first="course/mode"))
         if "traces" in only:
             print("Traces (Figs. 7-8)", flush=True)
             t, out, tr = traces(ev, a.seed)

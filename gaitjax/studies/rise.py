@@ -22,8 +22,8 @@ rollouts that have not fallen. The inter-quartile range is compared over the sta
 Writes an HDF5 file (one group per wall angle and controller: the profile statistics (6, 10),
 the per-trial conditions and metrics, and a summary in attributes) and a PNG like Figs. 8-9.
 The file is netCDF-4 (HDF5 dimension scales, see :func:`write_h5`): each group opens with
-``xr.open_dataset(path, group="wall_75deg/feedback/profile", engine="h5netcdf")``, dimensions
-``leg``, ``phase``, ``force``, ``trial``.
+``xr.open_dataset(path, group="wall_75deg/feedback/profile")``, dimensions ``leg``, ``phase``,
+``force``, ``trial``, and the whole file with ``xr.open_datatree(path)``.
 """
 
 from __future__ import annotations
@@ -169,7 +169,7 @@ def write_h5(path: str, results) -> None:
     """Write the study's results as netCDF-4-compatible HDF5.
 
     Every group that holds arrays carries its own dimension scales, so each opens with
-    ``xr.open_dataset(path, group=NAME, engine="h5netcdf")``: the root (``phase_edges``),
+    ``xr.open_dataset(path, group=NAME)``: the root (``phase_edges``),
     ``conditions`` (``trial``), and per wall and controller ``wall_<w>deg/<controller>/``
     ``profile`` (``leg`` 1-6, ``phase`` bin centres in turns, ``force`` bin centres in N for
     ``hist``), ``metrics`` and ``params`` (``trial``), ``trials`` (``trial``, ``leg``)."""
@@ -193,6 +193,8 @@ def write_h5(path: str, results) -> None:
                                   "leg phase (Figs. 8-9), climb progress and falls, randomised trials")
         f.attrs["settings"] = json.dumps(results["settings"])
         f.attrs["summary"] = netcdf.strict_json(results["summary"])
+        netcdf.describe(f, "gaitjax study rise: feedforward pentapod vs feedback behaviour on a wall",
+                        history="created by gaitjax study rise")
         netcdf.scale(f, "phase_edges", edges, units="turn",
                   description="leg phase psi_i = phi - rho_i bin edges (0 = start of stance)")
         f.attrs["force_hist_range_N"] = FORCE_RANGE
@@ -218,12 +220,12 @@ def write_h5(path: str, results) -> None:
                 fo = netcdf.scale(p, "force", 0.5 * (f_edges[:-1] + f_edges[1:]), units="N",
                                long_name=f"traction, centre of a histogram bin of {FORCE_BIN:g} N")
                 for k, v in r["stats"].items():
-                    netcdf.variable(p, k, np.asarray(v, np.float64), (leg, ph), units="ticks" if k == "count" else "N",
+                    netcdf.variable(p, k, np.asarray(v, np.float64), (leg, ph), units="1" if k == "count" else "N",
                             description=_STAT_DOC.get(k, k) + " per leg and leg-phase bin over the metrics "
                             "window, pooled over the trials")
                 netcdf.variable(p, "hist", r["extras"]["hist"].sum(axis=0), (leg, ph, fo), compression="gzip",
-                        units="ticks", description="histogram of traction per leg and leg-phase bin, "
-                        "pooled over the trials (force_hist_range_N, force_hist_bin_N)")
+                        units="1", description="histogram of traction per leg and leg-phase bin, "
+                        "pooled over the trials (force_hist_range_N, force_hist_bin_N): a number of control ticks")
                 # per-trial metrics, final state and parameters
                 m = h.create_group("metrics")
                 tm = trial_scale(m, n)
@@ -291,6 +293,8 @@ def plot(path: str, results) -> None:
 
 
 def report(results) -> str:
+    from gaitjax.tables import table
+
     lines = []
     s = results["settings"]
     law = s.get("law", "deadband")
@@ -300,12 +304,15 @@ def report(results) -> str:
                  f"feedback: {gain}, k_c = {s['k_c']:g} turn/s")
     for w, row in results["summary"].items():
         lines.append(f"wall {w:g} deg:")
-        for c in CONTROLLERS:
-            r = row[c]
-            lines.append(f"  {c:12s} falls {r['falls']}/{r['trials']} (upright {r['time_upright_mean_s']:.2f} s on "
-                         f"average), climb of the others {r['climb_mean_m']:+.3f} m mean ({r['climb_median_m']:+.3f} "
-                         f"median), tear-outs/trial {r['tears_per_trial']:.1f}, "
-                         f"stance IQR {r['stance_iqr_mean_N']:.2f} N, bounds range {r['stance_bounds_range_mean_N']:.2f} N")
+        lines.append(table([[c, f"{r['falls']}/{r['trials']}", f"{r['time_upright_mean_s']:.2f}",
+                             f"{r['climb_mean_m']:+.3f}", f"{r['climb_median_m']:+.3f}",
+                             f"{r['tears_per_trial']:.1f}", f"{r['stance_iqr_mean_N']:.2f}",
+                             f"{r['stance_bounds_range_mean_N']:.2f}"]
+                            for c, r in ((c, row[c]) for c in CONTROLLERS)],
+                           headers=["controller", "falls", "upright mean (s)", "climb mean (m)",
+                                    "climb median (m)", "tear-outs/trial", "stance IQR (N)",
+                                    "bounds range (N)"]))
+        lines.append("  (climb: over the trials that did not fall)")
         lines.append(f"  IQR feedback / feedforward = {row['iqr_ratio_feedback_over_feedforward']:.3f} "
                      f"({'narrower' if row['iqr_narrower_with_feedback'] else 'not narrower'} with feedback)")
     return "\n".join(lines)
