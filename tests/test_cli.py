@@ -7,7 +7,7 @@ import textwrap
 import numpy as np
 import pytest
 
-from conftest import BATCH, DURATION, SETTLE
+from conftest import BATCH, DURATION, SETTLE, assert_every_group_opens
 
 SPEC_3X3 = textwrap.dedent(f"""
     name = "cli-3x3"
@@ -74,6 +74,11 @@ def test_sweep_writes_hdf5_that_xarray_opens_with_the_right_shape_and_units(swep
         assert np.all(np.isinf(cot[failed == 1]))
         # the trot (lag pi) at 0.3 s moves forward
         assert ds["distance"].sel({"ellipse.period": 0.3, "ellipse.lag": np.pi}, method="nearest") > 0.3
+    # a CF file that plain xarray opens (no engine given), every unit a UDUNITS-2 unit
+    assert_every_group_opens(swept["out"])
+    with xr.open_dataset(swept["out"]) as ds:
+        assert ds.attrs["Conventions"] == "CF-1.10" and ds.attrs["title"].startswith("gaitjax sweep cli-3x3")
+        assert ds.attrs["source"].startswith("gaitjax ") and "MuJoCo MJX" in ds.attrs["source"]
 
 
 def test_sweep_matches_direct_evaluation(swept, evaluator):
@@ -181,6 +186,14 @@ def test_unwritable_output_is_refused_before_any_compute(tmp_path, swept):
     r = gaitjax("sweep", swept["spec"], "-o", str(tmp_path / "no" / "such" / "dir" / "x.h5"))
     assert r.returncode == 2
     assert "Traceback" not in r.stderr
+
+
+def test_regions_prints_a_table_of_the_low_cost_regions(swept):
+    r = gaitjax("regions", swept["out"], "--factor", "100")
+    assert r.returncode == 0, r.stderr
+    head, rule, *rows = r.stdout.splitlines()
+    assert head.split() == ["panel", "cot", "at", "cells", "gait"] and set(rule.replace(" ", "")) == {"-"}
+    assert rows and all(line.startswith("all ") and "ellipse.period=" in line for line in rows)
 
 
 def test_params_lists_every_parameter():

@@ -119,6 +119,7 @@ def test_summary_h5_and_plot(tmp_path):
     h5 = tmp_path / "rise.h5"
     study.write_h5(str(h5), res)
     with h5py.File(h5) as f:
+        assert f.attrs["Conventions"] == "CF-1.10" and f.attrs["title"].startswith("gaitjax study rise")
         g = f["wall_75deg/feedback"]
         assert g["profile/q3"].shape == (6, N_PHASE)
         assert np.allclose(g["profile/mean"][()], res["walls"][75.0]["feedback"]["stats"]["mean"])
@@ -130,7 +131,11 @@ def test_summary_h5_and_plot(tmp_path):
     png = tmp_path / "rise.png"
     study.plot(str(png), res)
     assert png.stat().st_size > 10_000
-    assert "IQR feedback / feedforward" in study.report(res)
+    text = study.report(res)
+    assert "IQR feedback / feedforward" in text
+    head = next(line for line in text.splitlines() if line.split()[:1] == ["controller"])
+    assert head.split()[:2] == ["controller", "falls"]  # a table per wall, a row per controller
+    assert any(line.split()[:2] == ["feedforward", "1/4"] for line in text.splitlines())
 
 
 def _check_opens_with_xarray(h5, res):
