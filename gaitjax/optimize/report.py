@@ -30,7 +30,7 @@ def info_lines(path: str) -> list[str]:
     runs = d.attrs["instances"]
     lines = [f"{path}: optimisation {name} ({robot} / {gait}), {d.method} minimising {d.metric}"
              + (f", {runs} independent runs a point" if runs > 1 else ""),
-             "  free: " + ", ".join(f"{n} in [{lo:g}, {hi:g}]{' ' + u if u else ''}"
+             "  free: " + ", ".join(f"{n} in [{lo:g}, {hi:g}]{' ' + u if u not in ('', '1') else ''}"
                                      for n, lo, hi, u in zip(d.free, d.low, d.high, d.units))]
     for p, lab in enumerate(d.labels):
         n_p = int((d.point == p).sum())
