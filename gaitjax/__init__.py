@@ -1,5 +1,7 @@
 """gaitjax: batched parameter sweeps and optimisation of legged-robot gaits on MuJoCo MJX.
 
+``gaitjax.run("minitaur_cpu")`` runs a sweep spec (a path, or a shipped example's name) and
+returns its results as an xarray Dataset (:func:`gaitjax.api.run`).
 ``gaitjax.rollout(robot, gait, params, key, n_steps=..., n_settle=...)`` is one pure rollout
 (:func:`gaitjax.rollout.rollout`; the module is imported on first use, and calling it calls the
 function); ``gaitjax.get_evaluator`` the batched, jitted evaluator of a robot and gait by name.
@@ -34,12 +36,40 @@ def _choose_gl() -> str | None:
 
 _choose_gl()
 
-__version__ = "0.1.0"
+# MJX prints "Failed to import warp: ..." on import where its optional Warp backend is missing
+from gaitjax.runtime import quiet_mjx_import as _quiet_mjx_import  # noqa: E402
+
+_quiet_mjx_import()
+
+
+def _version() -> str:
+    """The installed distribution's version (pyproject.toml is its one source), else that of
+    the source tree's pyproject.toml, else "unknown"."""
+    from importlib import metadata
+
+    try:
+        return metadata.version("gaitjax")
+    except metadata.PackageNotFoundError:
+        pass
+    try:
+        import tomllib
+        from pathlib import Path
+
+        doc = tomllib.loads((Path(__file__).resolve().parents[1] / "pyproject.toml").read_text())
+        if doc["project"]["name"] == "gaitjax":
+            return str(doc["project"]["version"])
+    except (OSError, KeyError, ValueError):
+        pass
+    return "unknown"
 
 
 def __getattr__(name):  # PEP 562: the heavy JAX modules load on first use, not on import gaitjax
     import importlib
 
+    if name == "__version__":
+        return _version()
+    if name == "run":
+        return importlib.import_module("gaitjax.api").run
     if name in ("rollout", "robots", "gaits", "metrics", "registry", "viz", "optim"):
         return importlib.import_module(f"gaitjax.{name}")
     if name in ("Evaluator", "rollout_keys"):

@@ -13,6 +13,11 @@
     gaitjax study rise|biped [OPTIONS]       (gaitjax study NAME --help)
     gaitjax check SPEC.toml
     gaitjax params [ROBOT [GAIT]]
+    gaitjax examples [NAME|all|notebooks] [--copy] [-o DIR]
+    gaitjax --version
+
+SPEC is a spec file's path or the name of a shipped example (``gaitjax examples`` lists them;
+``gaitjax sweep minitaur_cpu``): a file of that name in the working directory wins.
 
 A user mistake (unknown parameter, bad range, missing file, ...) prints one line
 ``gaitjax: error: ...`` on stderr and exits with status 2, without a traceback.
@@ -21,7 +26,9 @@ A user mistake (unknown parameter, bad range, missing file, ...) prints one line
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -29,13 +36,45 @@ from gaitjax.errors import EXIT_USER_ERROR, OneLineParser, UserError
 from gaitjax.runtime import enable_compile_cache, quiet_jax_logs
 
 EXIT_INTERRUPTED = 130
+#: the status of a command whose output pipe was closed early (``gaitjax params | head -1``),
+#: as a process killed by SIGPIPE has in a shell
+EXIT_BROKEN_PIPE = 141
 
 
 def _load(spec_path: str):
     from gaitjax.registry import REGISTRY
+    from gaitjax.shipped import resolve_spec
     from gaitjax.sweep.spec import load_spec
 
-    return load_spec(spec_path, REGISTRY)
+    return load_spec(resolve_spec(spec_path), REGISTRY)
+
+
+@contextlib.contextmanager
+def _stage(desc: str, show: bool):
+    """A progress line for a step that reports no progress of its own (compiling and running
+    one rollout): its elapsed time ticks on stderr until the step is done."""
+    if not show:
+        yield
+        return
+    import threading
+
+    from tqdm import tqdm
+
+    bar = tqdm(total=1, desc=desc, file=sys.stderr, bar_format="{desc}: {elapsed}", leave=False)
+    stop = threading.Event()
+
+    def tick():
+        while not stop.wait(0.5):
+            bar.refresh()
+
+    ticker = threading.Thread(target=tick, daemon=True)
+    ticker.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        ticker.join()
+        bar.close()
 
 
 def cmd_sweep(a) -> int:
@@ -166,7 +205,9 @@ def cmd_diagram(a) -> int:
         require_clock_gait(spec.gait)  # before any compile
     out = a.output or f"{spec.name}_{'torus' if a.torus else 'footfalls'}.png"
     quiet_jax_logs()
-    rec = record(spec, at)
+    with _stage(f"gaitjax: recording {spec.duration:g} s of {spec.name} (compile and run)",
+                not a.quiet):
+        rec = record(spec, at)
     from gaitjax.plot import save_png
 
     fig = torus_figure(rec, cycles=a.cycles) if a.torus else diagram_figure(rec, cycles=a.cycles)
@@ -183,9 +224,11 @@ def cmd_render(a) -> int:
     if a.fps <= 0 or a.width < 16 or a.height < 16:
         raise UserError("--fps must be > 0 and --width/--height at least 16")
     quiet_jax_logs()
-    rec = record(spec, at)
+    with _stage(f"gaitjax: recording {spec.duration:g} s of {spec.name} (compile and run)",
+                not a.quiet):
+        rec = record(spec, at)
     frames, fps = render_frames(rec, fps=a.fps, width=a.width, height=a.height,
-                                distance=a.distance)
+                                distance=a.distance, progress=not a.quiet)
     print(write_video(frames, fps, out))
     m = rec.metrics
     print(f"gaitjax: {len(frames)} frames at {fps:.3g} fps; speed {float(m['speed']):.3g} m/s, "
@@ -297,6 +340,10 @@ def cmd_check(a) -> int:
 def cmd_params(a) -> int:
     from gaitjax.registry import REGISTRY
 
+    if a.robot:  # an unknown robot (or a faulty description file): one line, status 2
+        from gaitjax.robots import get_robot
+
+        get_robot(a.robot)
     robots = [a.robot] if a.robot else REGISTRY.robots()
     for r in robots:
         gaits = [a.gait] if a.gait else REGISTRY.gaits()
@@ -318,8 +365,88 @@ def cmd_params(a) -> int:
     return 0
 
 
+def cmd_examples(a) -> int:
+    from gaitjax import shipped
+
+    specs, notebooks = shipped.example_specs(), shipped.example_notebooks()
+    if not specs:
+        raise UserError("no example specs ship with this installation of gaitjax")
+    copy = a.copy or a.output is not None
+    if a.name is None or (a.name == "all" and not copy):
+        width = max(map(len, specs))
+        for name, path in specs.items():
+            print(f"{name:<{width}}  {shipped.description(path)}")
+        print(f"gaitjax: {len(specs)} example specs: run one by name ('gaitjax sweep minitaur_cpu'),"
+              " print it ('gaitjax examples NAME'), copy it ('gaitjax examples NAME --copy [-o DIR]',"
+              f" NAME 'all' for every spec, 'notebooks' for the {len(notebooks)} notebooks)",
+              file=sys.stderr)
+        return 0
+    by_stem = {p.stem: p for p in notebooks}
+    if a.name == "notebooks" or (a.name in by_stem and a.name not in specs):
+        chosen = notebooks if a.name == "notebooks" else [by_stem[a.name]]
+        if not chosen:
+            raise UserError("no notebooks ship with this installation of gaitjax")
+        if not copy:
+            for p in chosen:
+                print(f"{p.stem:<24}  {_notebook_title(p)}")
+            print("gaitjax: copy them with 'gaitjax examples notebooks --copy [-o DIR]'",
+                  file=sys.stderr)
+            return 0
+    elif a.name == "all":
+        chosen = list(specs.values())
+    else:
+        try:
+            chosen = [shipped.example_spec(a.name)]
+        except UserError:
+            near = shipped.close_names(a.name, [*specs, *by_stem, "all", "notebooks"])
+            hint = f"did you mean {' or '.join(near)}? " if near else ""
+            raise UserError(f"no example {a.name!r} ({hint}'gaitjax examples' lists them)") from None
+        if not copy:
+            sys.stdout.write(chosen[0].read_text(encoding="utf-8"))
+            return 0
+    dest = Path(a.output or ".")
+    if dest.exists() and not dest.is_dir():
+        raise UserError(f"{dest}: exists and is not a directory")
+    clash = [dest / p.name for p in chosen if (dest / p.name).exists()]
+    if clash:
+        more = f" (and {len(clash) - 1} more)" if len(clash) > 1 else ""
+        raise UserError(f"{clash[0]}: already exists{more}; nothing copied (remove it, or copy"
+                        " into another directory with -o DIR)")
+    try:
+        dest.mkdir(parents=True, exist_ok=True)
+        for p in chosen:
+            with open(dest / p.name, "xb") as f:  # never overwrites, even in a race
+                f.write(p.read_bytes())
+            print(dest / p.name)
+    except FileExistsError as e:
+        raise UserError(f"{e.filename}: already exists; not overwritten") from None
+    except OSError as e:
+        raise UserError(f"{e.filename or dest}: cannot write ({e.strerror or e})") from None
+    return 0
+
+
+def _notebook_title(path: Path) -> str:
+    """The first line of a notebook's first markdown cell, without its '#'s ('' if none)."""
+    try:
+        cells = json.loads(path.read_text(encoding="utf-8")).get("cells", [])
+        md = next(c for c in cells if c.get("cell_type") == "markdown")
+        src = md.get("source", "")
+        src = "".join(src) if isinstance(src, list) else str(src)
+        return src.strip().splitlines()[0].lstrip("#").strip()
+    except (OSError, ValueError, StopIteration, IndexError, AttributeError):
+        return ""
+
+
+def _version() -> str:
+    import gaitjax
+
+    return gaitjax.__version__
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = OneLineParser(prog="gaitjax", description="Batched MJX parameter sweeps of legged-robot gaits.")
+    p = OneLineParser(prog="gaitjax", description="Batched MJX parameter sweeps of legged-robot gaits.",
+                      epilog="SPEC: a spec file, or a shipped example's name (gaitjax examples).")
+    p.add_argument("--version", action="version", version=f"gaitjax {_version()}")
     sub = p.add_subparsers(dest="cmd", required=True, parser_class=OneLineParser)
 
     s = sub.add_parser("sweep", help="evaluate a sweep spec's grid and write an HDF5 file")
@@ -378,6 +505,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--torus", action="store_true",
                    help="the phase portrait on the torus instead (clock gaits: the clock s and the"
                         " leg angles theta, as in the RHex seed's Figs. 2-3)")
+    s.add_argument("-q", "--quiet", action="store_true", help="no progress line")
     s.set_defaults(func=cmd_diagram)
 
     s = sub.add_parser("render", help="video of one gait of a spec (MuJoCo offscreen renderer)")
@@ -388,6 +516,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--width", type=int, default=640)
     s.add_argument("--height", type=int, default=480)
     s.add_argument("--distance", type=float, default=1.4, help="camera distance from the base (m)")
+    s.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
     s.set_defaults(func=cmd_render)
 
     s = sub.add_parser("plot", help="heat maps of a results file (samples of an optimisation)")
@@ -429,10 +558,38 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("robot", nargs="?")
     s.add_argument("gait", nargs="?")
     s.set_defaults(func=cmd_params)
+
+    s = sub.add_parser("examples", help="list, print or copy the example specs and notebooks",
+                       description="Without NAME: the example specs, each with its description. "
+                       "NAME: print that spec; with --copy or -o DIR: copy it ('all': every spec, "
+                       "'notebooks': the notebooks) into DIR, never overwriting a file.")
+    s.add_argument("name", nargs="?", help="an example's name, 'all' or 'notebooks'")
+    s.add_argument("--copy", action="store_true", help="copy into DIR (default: the working directory)")
+    s.add_argument("-o", "--output", metavar="DIR", help="the directory to copy into (implies --copy)")
+    s.set_defaults(func=cmd_examples)
     return p
 
 
 def main(argv=None) -> int:
+    """The command: its exit status (0, 2 for a user mistake, 130 when interrupted, 141 when
+    its output pipe was closed early)."""
+    try:
+        try:
+            return _main(argv)
+        finally:
+            sys.stdout.flush()  # a closed pipe shows here, not as a traceback at exit
+    except BrokenPipeError:
+        # the reader went away (gaitjax params | head -1): no traceback, and none at exit when
+        # Python flushes stdout again
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+        except (OSError, ValueError):
+            pass
+        return EXIT_BROKEN_PIPE
+
+
+def _main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)

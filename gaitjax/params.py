@@ -140,7 +140,8 @@ class ParamSet:
 
         Args:
           flat: ``{dotted name: value}``, each a scalar or an array (B,), in the parameter's
-            unit (choices as their numbers); names left out take ``default_number``.
+            unit; a choice as its label (``"antisymmetric"``, or an array of labels) or its
+            number; names left out take ``default_number``.
           dtype: of the values returned (the evaluator's ``dtype``: float32 on a GPU).
 
         Returns:
@@ -149,12 +150,26 @@ class ParamSet:
 
         Raises:
           KeyError: a name of ``flat`` that is not in this set.
+          ValueError: a label that is not one of its parameter's choices.
         """
         unknown = set(flat) - set(self.names)
         if unknown:
             raise KeyError(f"unknown parameters {sorted(unknown)}")
-        return {s.name: np.asarray(flat[s.name] if s.name in flat else s.default_number,
-                                   dtype=dtype) for s in self.specs}
+        return {s.name: np.asarray(_labels_to_numbers(s, flat[s.name]) if s.name in flat
+                                   else s.default_number, dtype=dtype) for s in self.specs}
+
+
+def _labels_to_numbers(spec: ParamSpec, value):
+    """A choice parameter's labels (a string, or an array or list holding some) as their
+    numbers; any other value unchanged."""
+    if spec.choices is None or not isinstance(value, (str, list, tuple, np.ndarray)):
+        return value
+    a = np.asarray(value, dtype=object) if not isinstance(value, np.ndarray) else value
+    if a.dtype.kind not in "USO":
+        return value
+    return np.vectorize(lambda v: spec.to_number(v) if isinstance(v, str) else v,
+                        otypes=[np.float64])(a)
+
 
 @dataclass(frozen=True)
 class ModelParam:

@@ -1,11 +1,72 @@
 """Process set-up shared by the ``gaitjax`` command and the study drivers: quiet JAX logs and
 XLA's persistent compilation cache. (The offscreen OpenGL platform is chosen at ``import
-gaitjax``, before mujoco is first imported.)"""
+gaitjax``, before mujoco is first imported, and so is :func:`quiet_mjx_import`.)"""
 
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
+
+#: the module whose import prints "Failed to import warp: ..." where the optional NVIDIA Warp
+#: backend of MJX is not installed (a print to stdout, not a warning or a log record)
+_WARP_MODULE = "mujoco.mjx.warp"
+#: the lines of that module's import that are dropped: the failed optional imports
+_WARP_LINES = ("Failed to import warp", "Failed to import mujoco_warp")
+
+
+class _QuietWarpImport:
+    """A meta path finder for :data:`_WARP_MODULE` alone: its module runs as usual, with stdout
+    caught while it does; the "Failed to import warp" lines go to the ``gaitjax`` logger (debug
+    level), anything else it prints is printed as it would have been."""
+
+    def find_spec(self, fullname, path=None, target=None):
+        if fullname != _WARP_MODULE:
+            return None
+        for finder in sys.meta_path:
+            if finder is self or not hasattr(finder, "find_spec"):
+                continue
+            spec = finder.find_spec(fullname, path, target)
+            if spec is not None:
+                break
+        else:
+            return None
+        loader = spec.loader
+        if loader is None or not hasattr(loader, "exec_module"):
+            return spec
+        run = loader.exec_module
+
+        def exec_module(module):
+            import contextlib
+            import io
+            import logging
+
+            out = io.StringIO()
+            try:
+                with contextlib.redirect_stdout(out):
+                    run(module)
+            finally:
+                kept = []
+                for line in out.getvalue().splitlines(keepends=True):
+                    if line.startswith(_WARP_LINES):
+                        logging.getLogger("gaitjax").debug("mujoco.mjx: %s", line.rstrip())
+                    else:
+                        kept.append(line)
+                if kept:
+                    sys.stdout.write("".join(kept))
+
+        loader.exec_module = exec_module
+        return spec
+
+
+def quiet_mjx_import() -> None:
+    """Drop the "Failed to import warp" / "mujoco_warp" lines that ``from mujoco import mjx``
+    prints to stdout where the optional Warp backend is not installed (harmless: MJX's JAX
+    implementation, which gaitjax uses, needs no Warp). Costs nothing until mjx is imported;
+    done at ``import gaitjax``; a no-op once the module is imported."""
+    if _WARP_MODULE in sys.modules or any(isinstance(f, _QuietWarpImport) for f in sys.meta_path):
+        return
+    sys.meta_path.insert(0, _QuietWarpImport())
 
 
 def quiet_jax_logs() -> None:
@@ -38,4 +99,4 @@ def setup(*, compile_cache: bool = True) -> None:
         enable_compile_cache()
 
 
-__all__ = ["enable_compile_cache", "quiet_jax_logs", "setup"]
+__all__ = ["enable_compile_cache", "quiet_jax_logs", "quiet_mjx_import", "setup"]

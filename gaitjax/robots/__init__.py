@@ -4,7 +4,8 @@
 
 1. a robot shipped with gaitjax (:data:`ROBOTS`);
 2. a robot description file: a name ending in ``.toml`` is a path (relative to the working
-   directory) to a TOML beside an MJCF, see :mod:`gaitjax.robots.description`;
+   directory) to a TOML beside an MJCF, see :mod:`gaitjax.robots.description`; a path into a
+   ``models/`` folder that is not there is the shipped file (``models/examples/quad3.toml``);
 3. a robot another package registers under the entry point group ``gaitjax.robots``
    (:data:`ENTRY_POINT_GROUP`): the entry point names a :class:`Robot` or a zero-argument
    function that returns one, for robots that need hooks of their own::
@@ -37,6 +38,10 @@ def get_robot(name: str) -> Robot:
     if name in ROBOTS:
         return ROBOTS[name]
     if name.endswith(".toml"):
+        if not Path(name).is_file():  # models/examples/quad3.toml outside a source tree
+            from gaitjax.shipped import shipped_model
+
+            name = str(shipped_model(name) or name)
         return _described(str(Path(name).resolve()))
     eps = _entry_points()
     if name in eps:

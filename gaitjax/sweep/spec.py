@@ -606,6 +606,10 @@ def _robot(doc: dict, valid: list[str], path: str | None, fail) -> str:
     v = doc.get("robot")
     if isinstance(v, str) and v.endswith(".toml"):
         p = ((Path(path).parent if path is not None else Path.cwd()) / v).resolve()
+        if not p.is_file():  # a copied example spec: the shipped model its path points into
+            from gaitjax.shipped import shipped_model
+
+            p = shipped_model(v) or p
         if not p.is_file():
             fail(f"robot description {v!r} not found ({p} is not a file)")
         return str(p)

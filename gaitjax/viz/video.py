@@ -8,6 +8,7 @@ are written with Pillow; MP4 needs the ``video`` extra (imageio and imageio-ffmp
 from __future__ import annotations
 
 import os
+import sys
 
 import numpy as np
 
@@ -16,8 +17,10 @@ from gaitjax.viz.recording import Recording
 
 
 def render_frames(rec: Recording, fps: float = 30.0, width: int = 640, height: int = 480,
-                  distance: float = 1.4, azimuth: float = 135.0, elevation: float = -20.0):
-    """RGB frames (N, height, width, 3) uint8 of ``rec``, every 1 / fps s, tracking camera."""
+                  distance: float = 1.4, azimuth: float = 135.0, elevation: float = -20.0,
+                  progress: bool = False):
+    """RGB frames (N, height, width, 3) uint8 of ``rec``, every 1 / fps s, tracking camera
+    (``progress``: a progress bar over the frames on stderr)."""
     import mujoco
 
     m = rec.robot.mj_model
@@ -34,8 +37,12 @@ def render_frames(rec: Recording, fps: float = 30.0, width: int = 640, height: i
     cam.distance, cam.azimuth, cam.elevation = distance, azimuth, elevation
     every = max(1, int(round(1.0 / (fps * rec.dt))))
     frames = []
+    from tqdm import tqdm
+
+    ticks = range(0, len(rec.qpos), every)
     try:
-        for k in range(0, len(rec.qpos), every):
+        for k in tqdm(ticks, desc="gaitjax: rendering", unit="frame", file=sys.stderr,
+                      disable=not progress, leave=False):
             d.qpos[:] = rec.qpos[k]
             mujoco.mj_forward(m, d)
             r.update_scene(d, camera=cam)
