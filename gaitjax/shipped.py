@@ -94,10 +94,12 @@ def example_spec(name: str) -> Path:
 def resolve_spec(arg: str | Path) -> str:
     """The spec file a command's SPEC argument names.
 
-    A path that exists is itself (a real file always wins). Otherwise a bare name (no folder:
-    ``minitaur_cpu`` or ``minitaur_cpu.toml``), or a path into ``sweeps/`` as the README writes
-    them (``sweeps/minitaur_cpu.toml``, outside a source tree), is the shipped example of that
-    name. Any other path is returned unchanged, for the spec loader to report as not found.
+    A path that exists is itself, and a bare name with a file ``NAME.toml`` in the working
+    directory is that file (a real file always wins: an example copied with ``gaitjax examples
+    NAME --copy`` and edited is the one run). Otherwise a bare name (no folder: ``minitaur_cpu``
+    or ``minitaur_cpu.toml``), or a path into ``sweeps/`` as the README writes them
+    (``sweeps/minitaur_cpu.toml``, outside a source tree), is the shipped example of that name.
+    Any other path is returned unchanged, for the spec loader to report as not found.
 
     Raises:
       UserError: a bare name that is neither a file nor an example, naming the close ones.
@@ -106,6 +108,8 @@ def resolve_spec(arg: str | Path) -> str:
     if p.exists():
         return str(arg)
     folder = p.parent.as_posix()
+    if folder == "." and p.suffix != ".toml" and p.with_name(p.name + ".toml").is_file():
+        return str(p.with_name(p.name + ".toml"))
     if folder == ".":
         return str(example_spec(p.name))
     if folder in ("sweeps", "./sweeps") and p.suffix == ".toml" and p.stem in example_specs():
