@@ -381,17 +381,21 @@ def test_diagram_shows_its_progress_unless_quiet(tiny_spec, capsys):
     assert "recording" not in capsys.readouterr().err and png.is_file()
 
 
-def test_render_frames_progress_bar(tiny_spec, capsys):
-    from gaitjax.errors import UserError
-    from gaitjax.registry import REGISTRY
-    from gaitjax.sweep.spec import load_spec
-    from gaitjax.viz import record, render_frames
+def test_render_shows_its_progress_unless_quiet(tiny_spec, capsys):
+    """The recording line and the frames' bar (the recorder compiled by the diagram test)."""
+    from gaitjax.cli import main
 
-    rec = record(load_spec(tiny_spec, REGISTRY), {"symmetry": "antisymmetric", "period": "0.3"})
-    try:
-        frames, _ = render_frames(rec, fps=10, width=32, height=32, progress=True)
-    except UserError as e:
-        pytest.skip(f"no offscreen OpenGL here: {e}")
-    assert "gaitjax: rendering" in capsys.readouterr().err and len(frames) >= 9
-    render_frames(rec, fps=10, width=32, height=32)
-    assert "rendering" not in capsys.readouterr().err
+    gif = tiny_spec.with_suffix(".gif")
+    args = ["render", str(tiny_spec), "--at", "symmetry=antisymmetric,period=0.3", "-o", str(gif),
+            "--fps", "10", "--width", "32", "--height", "32"]
+    rc = main(args)
+    err = capsys.readouterr().err
+    if rc == 2 and "OpenGL" in err:
+        pytest.skip(f"no offscreen OpenGL here: {err.strip()}")
+    assert rc == 0 and gif.is_file(), err
+    assert "gaitjax: recording 1 s of" in err and "gaitjax: rendering" in err
+    assert "frames at 10 fps" in err
+    gif.unlink()
+    assert main([*args, "-q"]) == 0 and gif.is_file()
+    err = capsys.readouterr().err
+    assert "recording" not in err and "rendering" not in err and "frames at 10 fps" in err
