@@ -389,8 +389,8 @@ def cmd_examples(a) -> int:
         if not copy:
             for p in chosen:
                 print(f"{p.stem:<24}  {_notebook_title(p)}")
-            print("gaitjax: copy them with 'gaitjax examples notebooks --copy [-o DIR]'",
-                  file=sys.stderr)
+            print(f"gaitjax: copy {'them' if len(chosen) > 1 else 'it'} with 'gaitjax examples"
+                  f" {a.name} --copy [-o DIR]'", file=sys.stderr)
             return 0
     elif a.name == "all":
         chosen = list(specs.values())
