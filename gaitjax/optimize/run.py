@@ -417,7 +417,7 @@ def replicate_objective(costs: np.ndarray, alive: np.ndarray, objective: str = "
     c = np.asarray(costs, np.float64)
     ok = np.asarray(alive, bool) & np.isfinite(c)
     if objective == "quantile":
-        return np.quantile(np.where(ok, c, np.inf), quantile, axis=-1, method="higher")
+        return np.quantile(np.where(ok, c, np.inf), quantile, axis=-1, method="inverted_cdf")
     n_ok = ok.sum(-1)
     with np.errstate(invalid="ignore", divide="ignore"):
         if objective == "median":

@@ -650,6 +650,10 @@ def _parse_randomize(table, params: ParamSet, fail) -> list[Randomized]:
     flat = _flatten_dists(table)
     for name in sorted(flat):
         raw = flat[name]
+        parent, _, leaf = name.rpartition(".")
+        if name not in params and parent in params:  # {dist = [...]} with an unknown dist
+            fail(f"[randomize] {parent}: unknown distribution {leaf!r} (valid: "
+                 f"{', '.join(DISTRIBUTIONS)})")
         ps = _param(params, name, "[randomize]", fail)
         ctx = f"[randomize] {name}"
         if isinstance(raw, list):
