@@ -87,14 +87,16 @@ def _best_note(d: Results, pm: PanelMin, shown: list[int], cat: np.ndarray) -> s
             return "not computed yet"
         return f"no valid {d.metric} (all failed or not finite)"
     at = ", ".join(f"{d.axes[i].short} {d.axes[i].fmt(pm.index[i])}" for i in shown)
-    surv = f", survival {pm.survival:.0%}" if pm.survival is not None else ""
-    return f"{word} {pm.value:.3g}{pm.interval()} at {at}{surv}"
+    if pm.survival is not None:  # replicated: two lines, the value and where it is
+        return f"{word} {pm.value:.3g}{pm.interval()}, survival {pm.survival:.0%}\nat {at}"
+    return f"{word} {pm.value:.3g}{pm.interval()} at {at}"
 
 
 def _legend_handles(d: Results, present: set[int], style: str, star: bool) -> list:
     """Legend entries for the categories present. ``style``: "cells" or "markers"."""
     h = []
-    fail = f"failed ({FAILED_METRIC} = 1)"
+    fail = (f"failed ({FAILED_METRIC} = 1)" if d.survival is None
+            else "failed: no replicate survived")
     nonfin = f"{d.metric} not finite (e.g. no forward progress)"
     pend = "not computed yet"
     if style == "cells":
@@ -114,8 +116,8 @@ def _legend_handles(d: Results, present: set[int], style: str, star: bool) -> li
             h.append(Patch(facecolor="none", edgecolor="black", hatch=LOW_SURVIVAL_HATCH,
                            label=f"survival < {d.min_survival:.0%}"))
         if (d.survival < 0.5).any() and (d.survival >= 0.5).any():
-            h.append(Line2D([], [], color=SURVIVAL_CONTOUR_COLOR, lw=1.5,
-                            label="50 % survival"))
+            h.append(Line2D([], [], color=SURVIVAL_CONTOUR_COLOR, lw=1.8,
+                            label="50 % survival boundary"))
     word = "minimum" if d.lower_is_better else "maximum"
     if star and d.survival is not None:
         word += f" (survival \u2265 {d.min_survival:.0%}, {100 * d.level:g} % CI)"
@@ -251,11 +253,27 @@ def _survival_marks(ax, d: Results, ax_x, ax_y, surv: np.ndarray, cat: np.ndarra
             x0, x1 = ax_x.edges[i], ax_x.edges[i + 1]
             y0, y1 = ax_y.edges[j], ax_y.edges[j + 1]
             ax.add_patch(_hatch_rect(x0, y0, x1 - x0, y1 - y0))
-    known = np.where(cat == CAT_PENDING, np.nan, surv)
-    if np.nanmin(known, initial=1.0) < 0.5 <= np.nanmax(known, initial=0.0) and min(known.shape) >= 2:
-        xc, yc = ax_x.positions, ax_y.positions
-        ax.contour(xc, yc, np.ma.masked_invalid(known), levels=[0.5],
-                   colors=[SURVIVAL_CONTOUR_COLOR], linewidths=1.5, zorder=4)
+    segs = survival_edges(surv, cat != CAT_PENDING, ax_x.edges, ax_y.edges)
+    if segs:
+        from matplotlib.collections import LineCollection
+
+        ax.add_collection(LineCollection(segs, colors=SURVIVAL_CONTOUR_COLOR, linewidths=1.8,
+                                         zorder=4, gid="survival-50"))
+
+
+def survival_edges(surv: np.ndarray, known: np.ndarray, xe: np.ndarray, ye: np.ndarray,
+                   level: float = 0.5) -> list:
+    """The ``level`` survival contour of a grid of cells (rows y, columns x), along cell edges:
+    every edge between two computed cells on either side of ``level``. Cell edges, not an
+    interpolated contour, because a cell is one parameter point."""
+    hi = (surv >= level) & known
+    lo = (surv < level) & known
+    segs = []
+    jj, ii = np.nonzero((hi[:, 1:] & lo[:, :-1]) | (lo[:, 1:] & hi[:, :-1]))  # vertical edges
+    segs += [[(xe[i + 1], ye[j]), (xe[i + 1], ye[j + 1])] for j, i in zip(jj, ii)]
+    jj, ii = np.nonzero((hi[1:, :] & lo[:-1, :]) | (lo[1:, :] & hi[:-1, :]))  # horizontal edges
+    segs += [[(xe[i], ye[j + 1]), (xe[i + 1], ye[j + 1])] for j, i in zip(jj, ii)]
+    return segs
 
 
 def _hatch_rect(x, y, w, h):
