@@ -163,6 +163,7 @@ def cmd_optimize(a) -> int:
         return 0
     print(f"gaitjax: {rep.computed} rollouts simulated"
           + (f", {rep.replayed} replayed from the file" if rep.replayed else "")
+          + (f", {rep.reevaluated} re-evaluating the best" if rep.reevaluated else "")
           + f" (batches of {rep.batch}, {rep.evaluated} with padding) in {rep.wall_s:.1f} s",
           file=sys.stderr)
     if rep.interrupted:

@@ -72,6 +72,7 @@ class OptimizeReport:
     interrupted: bool
     wall_s: float
     already_complete: bool = False
+    reevaluated: int = 0  #: rollouts re-evaluating the runs' bests (fresh keys), not in computed
 
 
 def instance_seed(seed: int, point: int, instance: int) -> int:
@@ -215,7 +216,7 @@ def run_optimize(spec: Spec, out: str, *, overwrite: bool = False, progress: boo
         done_rows, stored_x, stored_cost = was.done, was.x, was.cost
         stored_metrics, hist_row, best_done = was.metrics, was.history_rows, was.best_done
 
-        counters = {"computed": 0, "replayed": 0, "evaluated": 0}
+        counters = {"computed": 0, "replayed": 0, "evaluated": 0, "reevaluated": 0}
         results: list = [None] * len(pts)  # every point gets its PointResult below
         interrupted = False
         bar = None
@@ -368,7 +369,7 @@ def run_optimize(spec: Spec, out: str, *, overwrite: bool = False, progress: boo
         f.flush()
         return OptimizeReport(out, o.method, o.metric, results, counters["computed"],
                               counters["replayed"], counters["evaluated"], per_device[0] * bev.n_devices, interrupted,
-                              time.perf_counter() - t_start)
+                              time.perf_counter() - t_start, reevaluated=counters["reevaluated"])
     finally:
         f.close()
 
@@ -499,7 +500,7 @@ def reevaluate_best(spec: Spec, bev, finished, names, per_device: int, counters)
     seed = reeval_seed(spec.seed)
     flat.update(draws(spec.randomize, seed, runs))
     done = bev.evaluate(bev.rows(flat, rollout_keys(seed, runs)), per_device)
-    counters["computed"] += m * R
+    counters["reevaluated"] += m * R
     counters["evaluated"] += done.evaluated
     metric = spec.optimize.metric
     cost = np.asarray(done.metrics[metric], np.float64).reshape(m, R)
