@@ -284,11 +284,20 @@ def cmd_info(a) -> int:
         lo, hi = (vals[0], vals[-1]) if len(vals) else ("", "")
         print(f"  axis {name}: {len(vals)} values, {lo} .. {hi}")
     n = None
+    n_rep = int(attrs.get("replicates", 0) or 0)
+    if n_rep:
+        print(f"  replicates: {n_rep} per cell (dimension 'replicate'); per-cell reductions "
+              f"{'written' if int(attrs.get('reduced', 0)) else 'not yet written (computed on reading)'}"
+              f": survival, <metric>.mean/.median/.std/.n, {100 * float(attrs.get('ci_level', 0.95)):g} % "
+              f"intervals <metric>.mean_lo/_hi, .median_lo/_hi ({attrs.get('ci_method', '')}, "
+              f"{attrs.get('bootstrap_resamples', '?')} resamples, seed {attrs.get('bootstrap_seed', '?')})")
+    randomized = set(attrs.get("randomized_names") or [])
     for name, v in metrics.items():
         n = v.size
         if name == "done":
             continue
-        print(f"  metric {name}: shape {v.shape}")
+        what = "randomized per rollout" if name in randomized else "metric"
+        print(f"  {what} {name}: shape {v.shape}")
     if done is not None:
         print(f"  progress: {int((done == 1).sum())}/{done.size} done, complete={int(attrs.get('complete', 0))}")
     elif n is not None:
