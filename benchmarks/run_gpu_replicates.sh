@@ -2,6 +2,8 @@
 # GPU calls for replicated maps (run from the repo root, carry [".whl"]):
 #   PHASE=grid  : the Minitaur refined grid with 8 replicates (sweeps/minitaur_refined_replicates
 #                 .toml) at seeds 0 and 1, each timed end to end, then gaitjax compare, plots, regions
+#   PHASE=all   : grid, then cmaes for each n of $NS while the call's $BUDGET (s) lasts: each
+#                 optimisation is started only if the time left is at least $NEED s
 #   PHASE=cmaes : CMA-ES on the replicate-mean cost (sweeps/minitaur_refined_cmaes_replicates.toml)
 #                 at n = $NS replicates per sample with the same rollouts per run (2400), 10 runs
 #                 per symmetry each; every run's best re-evaluated on 32 fresh rollouts
@@ -9,6 +11,7 @@
 set -u
 cd "$(dirname "$0")/.." || exit 1
 OUT=${OUT:-/tmp/rep_out}; SITE=${SITE:-/tmp/site}; PHASE=${PHASE:-grid}; NS=${NS:-1 2 4 8}
+BUDGET=${BUDGET:-570}; NEED=${NEED:-90}; T0=$(date +%s)
 mkdir -p "$OUT"
 export PYTHONUNBUFFERED=1 TF_CPP_MIN_LOG_LEVEL=2
 LOG=$OUT/$PHASE.log
@@ -21,7 +24,7 @@ nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv 2>&1 | tee 
 python3 -c "import jax, jaxlib, mujoco, numpy; print('jax', jax.__version__, 'jaxlib', jaxlib.__version__, 'mujoco', mujoco.__version__, 'numpy', numpy.__version__, jax.devices())" 2>&1 | grep -v -i warp | tee -a "$LOG"
 G="python3 -m gaitjax.cli"
 t() { local t0=$(date +%s.%N); "$@" 2>&1 | grep -v -i warp | tee -a "$LOG"; echo "== $(echo "$(date +%s.%N) - $t0" | bc) s: $*" | tee -a "$LOG"; }
-if [ "$PHASE" = grid ]; then
+if [ "$PHASE" = grid ] || [ "$PHASE" = all ]; then
   for s in 0 1; do
     t $G sweep sweeps/minitaur_refined_replicates.toml --seed $s -o "$OUT/refined_rep_s$s.h5" -q
   done
@@ -30,11 +33,14 @@ if [ "$PHASE" = grid ]; then
     t $G plot "$OUT/refined_rep_s0.h5" --stat $st -o "$OUT/refined_rep_s0_$st.png"
   done
   t $G regions "$OUT/refined_rep_s0.h5" --min-size 2
-else
+fi
+if [ "$PHASE" = cmaes ] || [ "$PHASE" = all ]; then
   for n in $NS; do
+    left=$((BUDGET - $(date +%s) + T0))
+    if [ "$left" -lt "$NEED" ]; then echo "== skipped n=$n: ${left} s left" | tee -a "$LOG"; continue; fi
     spec=$OUT/cmaes_n$n.toml
     sed -e "s/^max_evals = .*/max_evals = $((24000 / n))/" -e "s/^n = .*/n = $n/" \
       sweeps/minitaur_refined_cmaes_replicates.toml > "$spec"
-    t $G optimize "$spec" -o "$OUT/cmaes_n$n.h5" -q
+    t timeout -k 5 $((left - 10)) $G optimize "$spec" -o "$OUT/cmaes_n$n.h5" -q
   done
 fi
