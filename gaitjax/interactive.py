@@ -37,12 +37,22 @@ def cell_report(path, index: tuple[int, ...], diagram: bool = True):
     idx = tuple(int(i) for i in index)
     at = {n: (str(axes[n][i]) if axes[n].dtype.kind in "US" else float(axes[n][i]))
           for n, i in zip(names, idx)}
-    metrics = {m: (v[idx].item() if hasattr(v[idx], "item") else v[idx]) for m, v in data.items()}
+    # a replicated file: each metric is the list of the cell's replicates, with their mean
+    # and survival (gaitjax.store.panels.load_results gives the intervals)
+    metrics = {m: (np.asarray(v[idx]).tolist() if np.ndim(v[idx]) else
+                   (v[idx].item() if hasattr(v[idx], "item") else v[idx]))
+               for m, v in data.items()}
+    if int(attrs.get("replicates", 0) or 0):
+        done = bool(np.all(data["done"][idx]))
+        alive = np.asarray(data["failed"][idx]) == 0 if "failed" in data else None
+        if alive is not None:
+            metrics["survival"] = float(alive.mean())
+        metrics["done"] = done
     fig = None
     if diagram and metrics.get("done"):
         from gaitjax.viz import diagram_figure, record
 
-        spec = parse_spec(attrs["spec"], REGISTRY, path=str(path))
+        spec = parse_spec(attrs.get("spec_text") or attrs["spec"], REGISTRY, path=str(path))
         rec = record(spec, {k: (v if isinstance(v, str) else repr(v)) for k, v in at.items()})
         if rec.feet is not None:
             fig = diagram_figure(rec)
