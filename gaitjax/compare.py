@@ -32,6 +32,11 @@ from gaitjax.store.panels import FAILED_METRIC, choose_axes, load_results, panel
 from gaitjax.store.sweep import DONE, read_results
 
 
+#: verdict of a cell with fewer than two survivors on a side, and its colour in the figure
+UNTESTABLE = -2
+UNTESTABLE_COLOR = "#bdbdbd"
+
+
 @dataclass
 class Comparison:
     """Two maps compared (:func:`compare_files`)."""
@@ -183,6 +188,11 @@ def compare_figure(c: Comparison, x: str | None = None, y: str | None = None):
                           norm=norm, alpha=0.25, shading="flat", rasterized=True)
             mesh = ax.pcolormesh(ax_x.edges, ax_y.edges, shown, cmap="RdBu_r", norm=norm,
                                  shading="flat", rasterized=True)
+            untestable = np.ma.masked_where(ver != UNTESTABLE, np.zeros(ver.shape))
+            if untestable.count():
+                ax.pcolormesh(ax_x.edges, ax_y.edges, untestable,
+                              cmap=mcolors.ListedColormap([UNTESTABLE_COLOR]), shading="flat",
+                              rasterized=True)
             ax.set_xlabel(ax_x.label)
             ax.set_ylabel(ax_y.label)
             for axis, view in ((ax.xaxis, ax_x), (ax.yaxis, ax_y)):
@@ -190,17 +200,20 @@ def compare_figure(c: Comparison, x: str | None = None, y: str | None = None):
                     axis.set_ticks(view.positions, [str(s) for s in view.coords])
         head = ", ".join(f"{k2} = {v2}" for k2, v2 in coords.items())
         lower, higher = int((vv == -1).sum()), int((vv == 1).sum())
-        ax.set_title((head + "\n" if head else "") + f"B lower in {lower}, higher in {higher} "
-                     f"of {vv.size} cells", fontsize=10)
+        same, unt = int((vv == 0).sum()), int((vv == UNTESTABLE).sum())
+        ax.set_title((head + "\n" if head else "") + f"B lower in {lower}, higher in {higher}, "
+                     f"indistinguishable in {same}; {unt} untestable", fontsize=10)
     for k in range(n, nrows * ncols):
         axs[k // ncols][k % ncols].set_visible(False)
     if mesh is not None:
         cb = fig.colorbar(mesh, ax=axs.ravel().tolist(), shrink=0.9)
         cb.set_label(f"{c.metric} {c.stat}: B - A")
         fig.legend(handles=[Patch(facecolor="#dddddd", label="indistinguishable (faded)"),
+                            Patch(facecolor=UNTESTABLE_COLOR,
+                                  label="untestable (< 2 survivors in A or B)"),
                             Patch(facecolor="#3b6fb6", label="B significantly lower"),
                             Patch(facecolor="#c8423b", label="B significantly higher")],
-                   loc="outside lower center", ncols=3, frameon=False, fontsize=9)
+                   loc="outside lower center", ncols=4, frameon=False, fontsize=9)
     fig.suptitle(f"{os.path.basename(c.b)} - {os.path.basename(c.a)}: {c.metric} "
                  f"({c.stat}, {100 * c.level:g} % level)")
     return fig
