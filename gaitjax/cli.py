@@ -152,7 +152,9 @@ def cmd_optimize(a) -> int:
     npts = len(outer_points(spec))
     print(f"gaitjax: {spec.name}: {spec.robot} / {spec.gait}, {o.method} over "
           f"{', '.join(spec.free_names)} minimising {o.metric}, {npts} optimisation(s) of at most "
-          f"{o.max_evals} rollouts of {spec.duration:g} s -> {out}", file=sys.stderr, flush=True)
+          + (f"{o.max_evals} samples x {spec.n_replicates} replicates of {spec.duration:g} s"
+             if spec.replicated else f"{o.max_evals} rollouts of {spec.duration:g} s")
+          + f" -> {out}", file=sys.stderr, flush=True)
     rep = run_optimize(spec, out, overwrite=a.overwrite, progress=not (a.quiet or a.verbose),
                        verbose=a.verbose)
     if rep.already_complete:
