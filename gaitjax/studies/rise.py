@@ -83,7 +83,7 @@ def stance_bins(duty: float, n_phase: int) -> np.ndarray:
 
 def run(*, trials: int = 32, duration: float = 8.0, settle: float = 2.0, seed: int = 0,
         walls_deg=(75.0, 90.0), rate: float = 0.05, k_c: float = 1.0, law: str = "deadband",
-        k_p: float = 0.005, log=print):
+        k_p: float = 0.005, resamples: int = 2000, level: float = 0.95, log=print):
     """Run the study; returns {wall_deg: {controller: {"metrics", "extras", "stats"}}, ...}."""
     from gaitjax.batch import BatchEvaluator
     from gaitjax.rollout import rollout_keys
@@ -92,6 +92,8 @@ def run(*, trials: int = 32, duration: float = 8.0, settle: float = 2.0, seed: i
 
     if trials < 1:
         raise UserError(f"--trials must be positive, got {trials}")
+    if resamples < 1 or not 0 < level < 1:
+        raise UserError(f"need --resamples >= 1 and 0 < --level < 1, got {resamples}, {level:g}")
     if not 0 < settle < duration:
         raise UserError(f"--settle must lie in (0, duration), got {settle} for duration {duration}")
     ev = get_evaluator("rise", "offsets", float(duration), float(settle))
@@ -113,25 +115,143 @@ def run(*, trials: int = 32, duration: float = 8.0, settle: float = 2.0, seed: i
             e = {k: v[sel] for k, v in ex.items()}
             per[name] = {"metrics": m, "extras": e, "stats": profile_stats(e), "params": {k: v[sel] for k, v in flat.items()}}
         results["walls"][w] = per
-    results["summary"] = summarize(results, duty)
+    results["summary"] = summarize(results, duty, resamples=resamples, seed=seed, level=level)
     results["settings"] = dict(trials=trials, duration=duration, settle=settle, seed=seed, rate=rate, k_c=k_c,
-                               law=law, k_p=k_p,
+                               law=law, k_p=k_p, resamples=resamples, level=level,
                                duty=duty, friction=FRICTION, grip=GRIP, grip_pull=GRIP_PULL)
     return results
 
 
-def summarize(results, duty: float) -> dict:
-    """Per wall and controller: climb progress, falls, tear-outs, stance IQR; and the IQR ratio."""
+def stance_arrays(extras, bins) -> dict[str, np.ndarray]:
+    """One group's per-trial accumulators over the stance bins, flattened to (trial, leg x bin):
+    ``hist`` (T, M, F), ``n``, ``lo``, ``hi`` (T, M), float64."""
+    h = np.asarray(extras["hist"], np.float64)[:, :, bins]
+    T = h.shape[0]
+    out = {"hist": h.reshape(T, -1, h.shape[-1])}
+    for k in ("n", "lo", "hi"):
+        out[k] = np.asarray(extras[k], np.float64)[:, :, bins].reshape(T, -1)
+    return out
+
+
+def weighted_spreads(arrays, weights) -> dict[str, np.ndarray]:
+    """Stance spreads of the trials pooled with ``weights`` (m, T) (a resample's counts per
+    trial; ones: the sample itself), as :func:`gaitjax.metrics.rise.profile_stats` computes them
+    from the pooled histogram and :func:`summarize` averages them, vectorised over the m rows:
+    ``iqr`` (m,), the inter-quartile range q3 - q1 per (leg, stance bin) averaged over those
+    that have data, and ``bounds_range`` (m,), the Tukey range upper - lower likewise (N).
+    Quartiles are the histogram's, linear within a force bin and clipped to the pooled least and
+    greatest traction; Tukey's bounds the centres of the extreme occupied bins within 1.5 IQR."""
+    from gaitjax.metrics.rise import force_edges
+
+    w = np.asarray(weights, np.float64)
+    h = np.tensordot(w, arrays["hist"], axes=(1, 0))  # (m, M, F)
+    tot = w @ arrays["n"]  # (m, M)
+    used = (w > 0)[:, :, None]
+    lo = np.where(used, arrays["lo"][None], np.inf).min(1)
+    hi = np.where(used, arrays["hi"][None], -np.inf).max(1)
+    edges = force_edges()
+    centres = 0.5 * (edges[:-1] + edges[1:])
+    F = h.shape[-1]
+    cdf = np.cumsum(h, axis=-1)
+
+    def quantile(q):
+        target = q * tot
+        k = np.clip((cdf < target[..., None]).sum(-1), 0, F - 1)
+        hk = np.take_along_axis(h, k[..., None], -1)[..., 0]
+        before = np.take_along_axis(cdf, k[..., None], -1)[..., 0] - hk
+        frac = np.where(hk > 0, (target - before) / np.where(hk > 0, hk, 1.0), 0.0)
+        v = edges[k] + np.clip(frac, 0.0, 1.0) * (edges[k + 1] - edges[k])
+        return np.minimum(np.maximum(v, lo), hi)
+
+    with np.errstate(invalid="ignore"):
+        q1, q3 = quantile(0.25), quantile(0.75)
+        iqr = q3 - q1
+        inside = ((h > 0) & (centres >= (q1 - 1.5 * iqr)[..., None])
+                  & (centres <= (q3 + 1.5 * iqr)[..., None]))
+        some = inside.any(-1)
+        first = centres[np.argmax(inside, axis=-1)]
+        last = centres[F - 1 - np.argmax(inside[..., ::-1], axis=-1)]
+        lower = np.maximum(np.minimum(np.where(some, first, q1), q1), lo)
+        upper = np.minimum(np.maximum(np.where(some, last, q3), q3), hi)
+        empty = tot <= 0
+        iqr = np.where(empty, np.nan, iqr)
+        rng_ = np.where(empty, np.nan, upper - lower)
     out = {}
-    for w, per in results["walls"].items():
+    for name, v in (("iqr", iqr), ("bounds_range", rng_)):
+        has = np.isfinite(v)
+        out[name] = np.where(has.any(-1), np.where(has, v, 0.0).sum(-1) / np.maximum(has.sum(-1), 1),
+                             np.nan)
+    return out
+
+
+#: the per-trial quantities compared between the controllers (compare_maps cells): name, the
+#: summary key, units, what it is
+COMPARED = (
+    ("time_upright", "time_upright_mean_s", "s", "time until the first fall (or the duration)"),
+    ("climb", "climb_mean_m", "m", "climb over the window, trials that did not fall"),
+    ("climb_rate", "climb_rate_mean_m_per_s", "m/s", "climb rate over the window, trials that did not fall"),
+    ("tears", "tears_per_trial", "1", "feet torn out per trial"),
+    ("trial_stance_iqr", "trial_stance_iqr_mean_N", "N",
+     "stance IQR of each trial's own profile, averaged over the trials"),
+)
+#: the pooled spreads compared as ratios, feedback over feedforward: name, summary key, what
+POOLED = (("stance_iqr", "stance_iqr_mean_N", "stance inter-quartile range of traction"),
+          ("stance_bounds_range", "stance_bounds_range_mean_N", "stance Tukey range of traction"))
+
+
+def _per_trial(m, e, bins) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """(values (T,), ok (T,)) of each :data:`COMPARED` quantity of one group's trials."""
+    up = np.asarray(m["fell"]) == 0
+    T = len(up)
+    dist = np.asarray(m["distance"], np.float64)
+    trial_iqr = weighted_spreads(stance_arrays(e, bins), np.eye(T))["iqr"]
+    out = {"time_upright": (np.asarray(m["time_upright"], np.float64), np.ones(T, bool)),
+           "climb": (dist, up),
+           "tears": (np.asarray(e["n_tears"], np.float64), np.ones(T, bool)),
+           "trial_stance_iqr": (trial_iqr, np.isfinite(trial_iqr))}
+    if "speed" in m:  # the climb rate (metric speed: distance / window)
+        speed = np.asarray(m["speed"], np.float64)
+        out["climb_rate"] = (speed, up)
+    return {q: out[q] for q, *_ in COMPARED if q in out}
+
+
+def summarize(results, duty: float, *, resamples: int = 2000, seed: int = 0,
+              level: float = 0.95) -> dict:
+    """Per wall and controller: climb progress, falls, tear-outs, stance IQR, each measured
+    quantity with its 95 % interval over the controller's trials; and the comparison of the two
+    controllers.
+
+    Intervals (:mod:`gaitjax.studies.intervals`): a mean over trials (time upright, climb and
+    climb rate over the trials that did not fall, tear-outs, the per-trial stance IQR) has the
+    expanded percentile bootstrap of :func:`gaitjax.stats.reduce_replicates`; the falls, the
+    exact Clopper-Pearson interval of the fall rate; a pooled spread (stance IQR and Tukey range
+    of the pooled histogram, :func:`weighted_spreads`) resamples the trials with replacement and
+    recomputes the pooled histogram, with the expanded percentiles of
+    :func:`gaitjax.stats.expanded_tail`.
+
+    Comparison, feedback against feedforward (``row["comparison"]``): the ratio of the pooled
+    spreads, feedback / feedforward, its interval the percentiles of the ratio with each
+    controller's trials resampled independently (:func:`~gaitjax.studies.intervals.ratio_interval`;
+    the pairing of trial i's surfaces is not used, which can only widen it) and its p-value a
+    permutation test of the pooled trials' labels
+    (:func:`~gaitjax.studies.intervals.permutation_p`); each per-trial mean's difference,
+    feedback - feedforward, with the interval of the difference and the permutation test of
+    :func:`gaitjax.stats.compare_maps` (q: Benjamini-Hochberg across those quantities); the
+    falls by the Fisher exact test (:func:`gaitjax.stats.fisher_exact_p`)."""
+    from gaitjax.studies import intervals as ci
+
+    out = {}
+    for wi, (w, per) in enumerate(results["walls"].items()):
         row = {}
-        for name, r in per.items():
+        trial_q, arrays = {}, {}
+        for ci_, (name, r) in enumerate(per.items()):
             m, e, st = r["metrics"], r["extras"], r["stats"]
             bins = stance_bins(duty, st["mean"].shape[1])
             iqr = (st["q3"] - st["q1"])[:, bins]
             rng_ = (st["upper"] - st["lower"])[:, bins]
             up = m["fell"] == 0
-            row[name] = {
+            T = int(len(m["fell"]))
+            s = {
                 # a fallen robot's distance is how far it slid: climb progress is over the others
                 "climb_mean_m": float(np.mean(m["distance"][up])) if up.any() else float("nan"),
                 "climb_median_m": float(np.median(m["distance"][up])) if up.any() else float("nan"),
@@ -140,17 +260,85 @@ def summarize(results, duty: float) -> dict:
                 "time_upright_mean_s": float(np.mean(m["time_upright"])),
                 "falls": int(np.sum(m["fell"])),
                 "failed": int(np.sum(m["failed"])),
-                "trials": int(len(m["fell"])),
+                "trials": T,
                 "tears_per_trial": float(np.mean(e["n_tears"])),
                 "stance_iqr_mean_N": float(np.nanmean(iqr)),
                 "stance_iqr_per_leg_N": [float(v) for v in np.nanmean(iqr, axis=1)],
                 "stance_bounds_range_mean_N": float(np.nanmean(rng_)),
                 "stance_traction_mean_N": float(np.nanmean(st["mean"][:, bins])),
             }
+            lo, hi = ci.binomial_interval(s["falls"], T, level)
+            s["falls_fraction"] = s["falls"] / T if T else float("nan")
+            s["falls_fraction_lo"], s["falls_fraction_hi"] = float(lo), float(hi)
+            tq = trial_q[name] = _per_trial(m, e, bins)
+            vals = np.stack([v for v, _ in tq.values()])
+            oks = np.stack([ok for _, ok in tq.values()])
+            red = ci.mean_interval(vals, oks, resamples=resamples, seed=[seed, wi, ci_, 0],
+                                   level=level)
+            keys = {q: key for q, key, *_ in COMPARED}
+            for j, q in enumerate(tq):
+                key = keys[q]
+                s[key] = float(red["mean"][j])
+                s[f"{key}_lo"], s[f"{key}_hi"] = float(red["mean_lo"][j]), float(red["mean_hi"][j])
+                s[f"{key}_n"] = int(red["n_ok"][j])
+            arr = arrays[name] = stance_arrays(e, bins)
+            for pi, (q, key, _doc) in enumerate(POOLED):
+                g = ci.group_interval(lambda wt, a=arr, q=q: weighted_spreads(a, wt)[
+                    "iqr" if q == "stance_iqr" else "bounds_range"], T, resamples=resamples,
+                    seed=[seed, wi, ci_, 1 + pi], level=level)
+                s[f"{key}_lo"], s[f"{key}_hi"] = g["lo"], g["hi"]
+            row[name] = s
         ff, fb = row["feedforward"]["stance_iqr_mean_N"], row["feedback"]["stance_iqr_mean_N"]
         row["iqr_ratio_feedback_over_feedforward"] = float(fb / ff) if ff > 0 else float("nan")
         row["iqr_narrower_with_feedback"] = bool(fb < ff)
+        row["comparison"] = compare(trial_q, arrays, row, resamples=resamples, seed=[seed, wi, 9],
+                                    level=level)
+        c = row["comparison"]["stance_iqr_ratio"]
+        row["iqr_ratio_feedback_over_feedforward_lo"] = c["lo"]
+        row["iqr_ratio_feedback_over_feedforward_hi"] = c["hi"]
+        row["iqr_ratio_feedback_over_feedforward_p"] = c["p"]
         out[w] = row
+    return out
+
+
+def compare(trial_q, arrays, row, *, resamples: int, seed, level: float) -> dict:
+    """Feedback against feedforward (see :func:`summarize`): ``{quantity: {"kind" ("ratio",
+    "difference" or "counts"), "value", "lo", "hi", "p", "q", "n_feedforward", "n_feedback"}}``."""
+    from gaitjax.stats import compare_maps, fisher_exact_p
+    from gaitjax.studies import intervals as ci
+
+    a, b = trial_q["feedforward"], trial_q["feedback"]
+    names = [q for q in a if q in b]
+    cmp = compare_maps(np.stack([a[q][0] for q in names]), np.stack([a[q][1] for q in names]),
+                       np.stack([b[q][0] for q in names]), np.stack([b[q][1] for q in names]),
+                       stat="mean", resamples=resamples, seed=int(np.random.SeedSequence(seed)
+                                                                  .generate_state(1)[0]), level=level)
+    out = {}
+    n_a = int(len(a["tears"][0]))
+    n_b = int(len(b["tears"][0]))
+    ff, fb = row["feedforward"], row["feedback"]
+    p = float(fisher_exact_p(ff["falls"], n_a, fb["falls"], n_b))
+    out["falls"] = {"kind": "counts", "value": fb["falls_fraction"] - ff["falls_fraction"],
+                    "lo": float("nan"), "hi": float("nan"), "p": p, "q": None,
+                    "feedforward": ff["falls"], "feedback": fb["falls"],
+                    "n_feedforward": n_a, "n_feedback": n_b}
+    for j, q in enumerate(names):
+        out[f"{q}_diff"] = {"kind": "difference", "value": float(cmp["diff"][j]),
+                            "lo": float(cmp["diff_lo"][j]), "hi": float(cmp["diff_hi"][j]),
+                            "p": float(cmp["p"][j]), "q": float(cmp["q"][j]),
+                            "n_feedforward": int(cmp["n_ok_a"][j]), "n_feedback": int(cmp["n_ok_b"][j])}
+    pooled = {k: np.concatenate([arrays["feedforward"][k], arrays["feedback"][k]]) for k in
+              arrays["feedforward"]}
+    ss = np.random.SeedSequence(seed).spawn(2 * len(POOLED))
+    for pi, (q, _key, _doc) in enumerate(POOLED):
+        which = "iqr" if q == "stance_iqr" else "bounds_range"
+        r = ci.ratio_interval(lambda w: weighted_spreads(arrays["feedforward"], w)[which], n_a,
+                              lambda w: weighted_spreads(arrays["feedback"], w)[which], n_b,
+                              resamples=resamples, seed=ss[2 * pi], level=level)
+        p = ci.permutation_p(lambda w: weighted_spreads(pooled, w)[which], n_a, n_b, r["value"],
+                             resamples=resamples, seed=ss[2 * pi + 1])
+        out[f"{q}_ratio"] = {"kind": "ratio", "value": r["value"], "lo": r["lo"], "hi": r["hi"],
+                             "p": p, "q": None, "n_feedforward": n_a, "n_feedback": n_b}
     return out
 
 
@@ -172,10 +360,14 @@ def write_h5(path: str, results) -> None:
     ``xr.open_dataset(path, group=NAME)``: the root (``phase_edges``),
     ``conditions`` (``trial``), and per wall and controller ``wall_<w>deg/<controller>/``
     ``profile`` (``leg`` 1-6, ``phase`` bin centres in turns, ``force`` bin centres in N for
-    ``hist``), ``metrics`` and ``params`` (``trial``), ``trials`` (``trial``, ``leg``)."""
+    ``hist``), ``metrics`` and ``params`` (``trial``), ``trials`` (``trial``, ``leg``); and per
+    wall ``wall_<w>deg/intervals`` (each controller's quantities with their intervals over
+    ``controller``) and ``wall_<w>deg/comparison`` (feedback against feedforward, 0-d), see
+    :func:`write_intervals`."""
     from gaitjax.registry import REGISTRY
     from gaitjax.registry import metrics_for
     from gaitjax.metrics.rise import FORCE_BIN, FORCE_RANGE, N_PHASE, force_edges
+    from gaitjax.studies.intervals import info as ci_info
 
     metric_specs = {m.name: m for m in metrics_for("rise")}
     param_set = REGISTRY.param_set("rise", "offsets")
@@ -193,6 +385,10 @@ def write_h5(path: str, results) -> None:
                                   "leg phase (Figs. 8-9), climb progress and falls, randomised trials")
         f.attrs["settings"] = json.dumps(results["settings"])
         f.attrs["summary"] = netcdf.strict_json(results["summary"])
+        st = results["settings"]
+        level = float(st.get("level", 0.95))
+        for k, v in ci_info(int(st.get("resamples", 2000)), int(st.get("seed", 0)), level).items():
+            f.attrs[k] = v
         netcdf.describe(f, "gaitjax study rise: feedforward pentapod vs feedback behaviour on a wall",
                         history="created by gaitjax study rise")
         netcdf.scale(f, "phase_edges", edges, units="turn",
@@ -210,6 +406,7 @@ def write_h5(path: str, results) -> None:
             g = f.create_group(f"wall_{w:g}deg")
             g.attrs["wall_angle_deg"] = w
             g.attrs["summary"] = netcdf.strict_json(results["summary"][w])
+            write_intervals(g, results["summary"][w], level)
             for name, r in per.items():
                 h = g.create_group(name)
                 n = len(next(iter(r["metrics"].values())))
@@ -250,6 +447,68 @@ def write_h5(path: str, results) -> None:
                     spec = param_set[k] if k in param_set else None
                     netcdf.variable(q, k, v, (tq,), units=spec.unit if spec else None,
                             description=spec.doc if spec else None)
+
+
+#: the per-controller quantities of ``wall_<w>deg/intervals``: variable, summary key, units, what,
+#: how its interval is made (a key of :mod:`gaitjax.studies.intervals`' methods)
+INTERVAL_VARIABLES = (
+    ("falls_fraction", "falls_fraction", "1", "fraction of the trials that fell", "rate"),
+    ("time_upright", "time_upright_mean_s", "s", "mean time until the first fall (or the duration)", "mean"),
+    ("climb", "climb_mean_m", "m", "mean climb over the window of the trials that did not fall", "mean"),
+    ("climb_rate", "climb_rate_mean_m_per_s", "m/s", "mean climb rate of the trials that did not fall", "mean"),
+    ("tears_per_trial", "tears_per_trial", "1", "mean number of feet torn out per trial", "mean"),
+    ("stance_iqr", "stance_iqr_mean_N", "N", "inter-quartile range of traction in stance, pooled over "
+     "the trials, averaged over legs and stance bins", "pooled"),
+    ("stance_bounds_range", "stance_bounds_range_mean_N", "N", "Tukey range of traction in stance, "
+     "pooled over the trials, averaged over legs and stance bins", "pooled"),
+    ("trial_stance_iqr", "trial_stance_iqr_mean_N", "N", "mean over the trials of each trial's own "
+     "stance inter-quartile range", "mean"),
+)
+_COMPARISON_DOC = {
+    "falls": ("1", "difference of the fall rates, feedback - feedforward (p: Fisher exact test of the counts)"),
+    "time_upright_diff": ("s", "difference of mean time upright, feedback - feedforward"),
+    "climb_diff": ("m", "difference of mean climb of the trials that did not fall, feedback - feedforward"),
+    "climb_rate_diff": ("m/s", "difference of mean climb rate, feedback - feedforward"),
+    "tears_diff": ("1", "difference of mean tear-outs per trial, feedback - feedforward"),
+    "trial_stance_iqr_diff": ("N", "difference of mean per-trial stance IQR, feedback - feedforward"),
+    "stance_iqr_ratio": ("1", "ratio of the pooled stance IQR, feedback / feedforward"),
+    "stance_bounds_range_ratio": ("1", "ratio of the pooled stance Tukey range, feedback / feedforward"),
+}
+
+
+def write_intervals(g, row, level: float) -> None:
+    """Groups ``intervals`` and ``comparison`` of the wall group ``g`` from its summary ``row``:
+    ``intervals`` over ``controller``, for each quantity of :data:`INTERVAL_VARIABLES` its point
+    value, ``<name>_lo``, ``<name>_hi`` and ``<name>_n`` (the trials it is over);
+    ``comparison``: for each feedback-vs-feedforward comparison the 0-d value, interval
+    (``_lo``, ``_hi``; NaN for the falls, which have only a test), ``_p`` and, for the
+    differences, ``_q`` (Benjamini-Hochberg across them), with the trial counts in attributes."""
+    from gaitjax.studies import intervals as ci
+
+    methods = {"mean": ci.CI_MEAN, "rate": ci.CI_RATE, "pooled": ci.CI_POOLED}
+    qs = {}
+    for var, key, units, doc, how in INTERVAL_VARIABLES:
+        if key not in row[CONTROLLERS[0]]:
+            continue
+        r = [row[c] for c in CONTROLLERS]
+        n = [x.get(f"{key}_n", x["trials"]) if how == "mean" else x["trials"] for x in r]
+        qs[var] = {"value": [x[key] for x in r], "lo": [x.get(f"{key}_lo", np.nan) for x in r],
+                   "hi": [x.get(f"{key}_hi", np.nan) for x in r], "n": n, "units": units,
+                   "long_name": doc, "method": methods[how]}
+    ci.write_table(g.create_group("intervals"), "controller", CONTROLLERS, qs, level,
+                   dim_attrs={"long_name": "controller: feedforward pentapod or feedback behaviour"})
+    cq = {}
+    for key, q in row.get("comparison", {}).items():
+        units, doc = _COMPARISON_DOC.get(key, ("1", key))
+        method = {"ratio": ci.CI_RATIO, "difference": ci.CI_DIFF}.get(q["kind"], "none (a test only)")
+        cq[key] = {"value": q["value"], "lo": q["lo"], "hi": q["hi"], "p": q["p"], "q": q.get("q"),
+                   "units": units, "long_name": doc, "method": method, "n_a": q["n_feedforward"],
+                   "n_b": q["n_feedback"],
+                   "test": {"counts": "Fisher exact test"}.get(q["kind"], "permutation test")}
+    c = g.create_group("comparison")
+    c.attrs["description"] = ("feedback against feedforward; n_a: feedforward trials, n_b: feedback "
+                              "trials the comparison is over")
+    ci.write_scalars(c, cq, level)
 
 
 def plot(path: str, results) -> None:
@@ -293,6 +552,10 @@ def plot(path: str, results) -> None:
 
 
 def report(results) -> str:
+    """The study's tables: per wall, a row per controller (each measured quantity
+    ``value [lo, hi]``, its interval over the controller's trials), then feedback against
+    feedforward (ratio or difference ``[lo, hi]``, p-value, trial counts)."""
+    from gaitjax.studies.intervals import fmt, fmt_ci, fmt_rate
     from gaitjax.tables import table
 
     lines = []
@@ -300,21 +563,58 @@ def report(results) -> str:
     law = s.get("law", "deadband")
     gain = (f"deadband law, r = {s['rate']:g} turn/s" if law == "deadband"
             else f"proportional law, k_p = {s.get('k_p', 0):g} turn/(N s)")
+    level = float(s.get("level", 0.95))
+    pct = f"{100 * level:g} %"
     lines.append(f"{s['trials']} trials per controller, {s['duration']:g} s each (window from {s['settle']:g} s), "
                  f"feedback: {gain}, k_c = {s['k_c']:g} turn/s")
+    lines.append(f"value [lo, hi]: {pct} intervals over the trials ({s.get('resamples', 2000)} bootstrap "
+                 "resamples; falls: Clopper-Pearson)")
+
+    def c(r, key, spec=".3g"):
+        return fmt_ci(r.get(key), r.get(f"{key}_lo"), r.get(f"{key}_hi"), spec)
+
     for w, row in results["summary"].items():
         lines.append(f"wall {w:g} deg:")
-        lines.append(table([[c, f"{r['falls']}/{r['trials']}", f"{r['time_upright_mean_s']:.2f}",
-                             f"{r['climb_mean_m']:+.3f}", f"{r['climb_median_m']:+.3f}",
-                             f"{r['tears_per_trial']:.1f}", f"{r['stance_iqr_mean_N']:.2f}",
-                             f"{r['stance_bounds_range_mean_N']:.2f}"]
-                            for c, r in ((c, row[c]) for c in CONTROLLERS)],
-                           headers=["controller", "falls", "upright mean (s)", "climb mean (m)",
-                                    "climb median (m)", "tear-outs/trial", "stance IQR (N)",
-                                    "bounds range (N)"]))
-        lines.append("  (climb: over the trials that did not fall)")
-        lines.append(f"  IQR feedback / feedforward = {row['iqr_ratio_feedback_over_feedforward']:.3f} "
-                     f"({'narrower' if row['iqr_narrower_with_feedback'] else 'not narrower'} with feedback)")
+        rows = []
+        for name in CONTROLLERS:
+            r = row[name]
+            rows.append([name, fmt_rate(r["falls"], r["trials"], r.get("falls_fraction_lo"),
+                                        r.get("falls_fraction_hi")),
+                         c(r, "time_upright_mean_s"), c(r, "climb_mean_m"),
+                         c(r, "climb_rate_mean_m_per_s"), c(r, "tears_per_trial"),
+                         c(r, "stance_iqr_mean_N"), c(r, "stance_bounds_range_mean_N")])
+        lines.append(table(rows, headers=["controller", "falls [rate CI]", "upright mean (s)", "climb mean (m)",
+                                          "climb rate (m/s)", "tear-outs/trial", "stance IQR (N)",
+                                          "bounds range (N)"]))
+        lines.append("  (climb and climb rate: over the trials that did not fall)")
+        cmp = row.get("comparison", {})
+        if cmp:
+            rows = []
+            labels = {"falls": "falls (Fisher exact)", "time_upright_diff": "upright time, fb - ff (s)",
+                      "climb_diff": "climb, fb - ff (m)", "climb_rate_diff": "climb rate, fb - ff (m/s)",
+                      "tears_diff": "tear-outs per trial, fb - ff",
+                      "trial_stance_iqr_diff": "per-trial stance IQR, fb - ff (N)",
+                      "stance_iqr_ratio": "stance IQR, fb / ff",
+                      "stance_bounds_range_ratio": "bounds range, fb / ff"}
+            for key, label in labels.items():
+                q = cmp.get(key)
+                if q is None:
+                    continue
+                if q["kind"] == "counts":
+                    val = f"{q['feedback']}/{q['n_feedback']} vs {q['feedforward']}/{q['n_feedforward']}"
+                else:
+                    val = fmt_ci(q["value"], q["lo"], q["hi"], "+.3g" if q["kind"] == "difference" else ".3g")
+                rows.append([label, val, fmt(q["p"], ".3g"), fmt(q.get("q"), ".3g"),
+                             f"{q['n_feedforward']}, {q['n_feedback']}"])
+            lines.append(table(rows, headers=["feedback vs feedforward", f"value [{pct} CI]", "p", "q",
+                                              "trials (ff, fb)"]))
+        lines.append(f"  IQR feedback / feedforward = "
+                     + fmt_ci(row["iqr_ratio_feedback_over_feedforward"],
+                              row.get("iqr_ratio_feedback_over_feedforward_lo"),
+                              row.get("iqr_ratio_feedback_over_feedforward_hi"))
+                     + (f", permutation p = {fmt(row.get('iqr_ratio_feedback_over_feedforward_p'))}"
+                        if row.get("iqr_ratio_feedback_over_feedforward_p") is not None else "")
+                     + f" ({'narrower' if row['iqr_narrower_with_feedback'] else 'not narrower'} with feedback)")
     return "\n".join(lines)
 
 
@@ -331,6 +631,9 @@ def main(argv=None, prog: str = "gaitjax study rise") -> int:
     ap.add_argument("--law", default="deadband", help="force-balancing law: deadband (RiSE eq. (11)) or proportional (RiSE eqs. (9)-(10))")
     ap.add_argument("--k-p", type=float, default=0.005, help="gain of the proportional law, RiSE eq. (10), turn/(N s)")
     ap.add_argument("--k-c", type=float, default=1.0, help="gain of the cosine network, RiSE eq. (15), turn/s")
+    ap.add_argument("--resamples", type=int, default=2000,
+                    help="bootstrap resamples (and permutations) of the intervals and tests over trials")
+    ap.add_argument("--level", type=float, default=0.95, help="confidence level of the intervals")
     a = ap.parse_args(argv)
     try:
         walls = tuple(float(x) for x in a.walls.split(",") if x.strip())
@@ -338,6 +641,10 @@ def main(argv=None, prog: str = "gaitjax study rise") -> int:
             raise UserError(f"--walls: angles must lie in [0, 100] degrees, got {a.walls!r}")
     except ValueError:
         print(f"gaitjax: error: --walls: expected numbers like 75,90, got {a.walls!r}", file=sys.stderr)
+        return 2
+    if a.resamples < 1 or not 0 < a.level < 1:
+        print(f"gaitjax: error: need --resamples >= 1 and 0 < --level < 1, got {a.resamples}, {a.level:g}",
+              file=sys.stderr)
         return 2
     if a.trials < 1 or not 0 < a.settle < a.duration:
         print(f"gaitjax: error: need --trials >= 1 and 0 < --settle < --duration, got {a.trials}, {a.settle:g}, "
@@ -348,7 +655,8 @@ def main(argv=None, prog: str = "gaitjax study rise") -> int:
     setup()  # as the gaitjax command does: quiet logs, GAITJAX_CACHE (default ~/.cache/gaitjax)
     try:
         res = run(trials=a.trials, duration=a.duration, settle=a.settle, seed=a.seed, walls_deg=walls,
-                  rate=a.rate, k_c=a.k_c, law=a.law, k_p=a.k_p, log=lambda s: print(s, file=sys.stderr, flush=True))
+                  rate=a.rate, k_c=a.k_c, law=a.law, k_p=a.k_p, resamples=a.resamples, level=a.level,
+                  log=lambda s: print(s, file=sys.stderr, flush=True))
         write_h5(a.output, res)
         if a.plot:
             plot(a.plot, res)
