@@ -5,31 +5,41 @@ Every experiment is rows of one compiled :class:`~gaitjax.rollout.Evaluator` of 
 (robot ``biped``, gait ``sbg``), evaluated in chunks of at most :data:`CHUNK` rollouts:
 
 - **Table 1**: each module alone (``sbg.mode`` static / mpg / mlip) on even ground, a 5-degree
-  upward slope and yielding ground, ``trials`` randomised trials each: success over 10 steps,
-  walking speed, supplemented energy per step (sagittal and lateral);
+  upward slope and yielding ground, ``replicates`` randomised rollouts each: success over 10
+  steps, walking speed, supplemented energy per step (sagittal and lateral);
 - **courses** (section 6.1): I, a 5-degree upward slope then yielding ground; II, even ground
   then the 5-degree slope; the second surface begins after about five steps
-  (:data:`X_SWITCH`). Each single module and the selector, ``trials`` trials each: Table 3's
+  (:data:`X_SWITCH`). Each single module and the selector, ``replicates`` rollouts each: Table 3's
   success rate, traversal time, total supplemented energy, velocity and efficiency, and the
   evaluation index of section 2.5;
 - **traces** (Figs. 7-8): one recorded selector walk of each course, the selected gait, the
   angular momentum and the ZMP over time, raw and averaged over 80 ms, with the thresholds.
 
-A trial's randomness: the initial base velocity (the rollout key), the torso mass (+-10 %) and
-the sole friction (0.7 to 1.0), drawn from the seed. Results go to one HDF5 file and PNG figures.
+A rollout's randomness: the initial base velocity (its key, replicate r of condition c has
+``replicate_keys(seed, c, r)``), the torso mass (+-10 %) and the sole friction (0.7 to 1.0),
+drawn from the seed for every rollout. Every table entry that is measured is printed and stored
+as ``value [lo, hi]``, its 95 % interval over the condition's replicate rollouts
+(:mod:`gaitjax.studies.intervals`): rates (success, falls, defensive falls) the exact
+Clopper-Pearson interval of k in n; means over the successful rollouts (speed, time, energies,
+efficiency, steps) the expanded percentile bootstrap of :func:`gaitjax.stats.reduce_replicates`;
+the evaluation index (made of the rate and two means) the expanded percentile bootstrap of the
+rollouts. Results go to one HDF5 file and PNG figures.
 The file is netCDF-4 (HDF5 dimension scales), so each group opens with
 ``xr.open_dataset(path, group=NAME)``:
 
 - ``table1``, ``courses``: a dataset per metric over ``row`` (one rollout each), with the
   coordinates ``label`` ("gait/terrain" or "course/mode"), ``gait`` and ``terrain`` or
-  ``course`` and ``mode``, and ``trial`` (within its condition); the summary in attribute
-  ``summary`` (JSON); ``<group>/params``: the rows' parameters over ``row``;
+  ``course`` and ``mode``, and ``trial`` (the replicate within its condition); the summary in
+  attribute ``summary`` (JSON); ``<group>/params``: the rows' parameters over ``row``;
+  ``<group>/intervals``: the table, each entry with ``_lo``, ``_hi`` and ``_n`` over
+  ``condition`` (:func:`write_intervals`);
 - ``traces``: the recorded walks over (``course``, ``time``, ...), the walks' metrics per course
   and the selector's thresholds in attributes (see :func:`write_traces`).
 
-Run: ``gaitjax study biped -o biped.h5 --png biped`` (``--trials``, ``--duration``,
-``--only``); ``--only traces --duration 8`` records the two selector walks alone, in a minute on
-a CPU.
+Run: ``gaitjax study biped -o biped.h5 --png biped`` (``--replicates``, default
+:data:`REPLICATES`, sized for a CPU; the seed's tables are of 20 trials, ``--replicates 20``;
+``--duration``, ``--only``); ``--only traces --duration 8`` records the two selector walks
+alone, in a minute on a CPU.
 """
 
 from __future__ import annotations
@@ -43,6 +53,7 @@ import numpy as np
 from gaitjax.errors import OneLineParser, UserError
 
 CHUNK = 60  #: rollouts per batched evaluation (CPU MJX batches stay <= 64)
+REPLICATES = 6  #: rollouts per condition by default: Table 1's 9 conditions and Table 3's 8 in one chunk each
 DURATION = 22.0  #: s per rollout: 10 static steps (2 s each) after the start, and the stop
 SETTLE = 0.5  #: s: start of the usual metrics' window
 SLOPE = math.radians(5.0)
@@ -74,18 +85,23 @@ def randomise(n: int, seed: int) -> dict[str, np.ndarray]:
     return {"biped.torso_mass": rng.uniform(0.9, 1.1, n), "biped.friction": rng.uniform(0.7, 1.0, n)}
 
 
-def run_rows(ev, rows: list[dict], seed: int, chunk: int = CHUNK) -> dict[str, np.ndarray]:
+def run_rows(ev, rows: list[dict], seed: int, chunk: int = CHUNK, cells=None, replicates=None
+             ) -> dict[str, np.ndarray]:
     """Metrics (n,) of every row (a dict of parameter values), in padded chunks of ``chunk``
-    rollouts (one compile); row i's rollout key is ``rollout_keys(seed, i)``. Also returns
-    ``"params"``: the rows' values of every name any row sets (defaults where a row has none)."""
+    rollouts (one compile); row i's rollout key is ``replicate_keys(seed, cells[i],
+    replicates[i])`` (replicate r of condition c), or ``rollout_keys(seed, i)`` without them.
+    Also returns ``"params"``: the rows' values of every name any row sets (defaults where a
+    row has none)."""
     from gaitjax.batch import BatchEvaluator
-    from gaitjax.rollout import rollout_keys
+    from gaitjax.rollout import replicate_keys, rollout_keys
 
     if chunk > 64:
         raise UserError(f"chunk {chunk} is over 64, the CPU batch limit")
     bev = BatchEvaluator(ev)
     flat = row_params(ev, rows)
-    done = bev.evaluate(bev.rows(flat, rollout_keys(seed, range(len(rows)))),
+    keys = (rollout_keys(seed, range(len(rows))) if cells is None
+            else replicate_keys(seed, np.asarray(cells), np.asarray(replicates)))
+    done = bev.evaluate(bev.rows(flat, keys),
                         max(1, chunk // bev.n_devices),
                         on_chunk=lambda c: print(f"  rows {c.idx[0]}-{c.idx[-1]}: {c.seconds:.1f} s",
                                                  flush=True))
@@ -113,6 +129,18 @@ def _condition_rows(conditions, trials: int, seed: int):
     return rows, labels
 
 
+def replicate_index(labels) -> tuple[np.ndarray, np.ndarray]:
+    """(condition index, replicate index) of every row, conditions numbered in order of first
+    appearance: the cell and replicate of its key (:func:`gaitjax.rollout.replicate_keys`)."""
+    cond, rep, seen = [], [], {}
+    for x in labels:
+        c = seen.setdefault(x, [len(seen), 0])
+        cond.append(c[0])
+        rep.append(c[1])
+        c[1] += 1
+    return np.asarray(cond, np.int64), np.asarray(rep, np.int64)
+
+
 def table1_rows(trials: int, seed: int):
     return _condition_rows([((g, t), {"sbg.mode": gv, **tp}) for g, gv in GAITS.items()
                             for t, tp in TERRAINS.items()], trials, seed)
@@ -123,26 +151,140 @@ def course_rows(trials: int, seed: int):
                             for mname, mv in MODES.items()], trials, seed + 1)
 
 
-def summarise(res, labels, keys):
-    """Per label group: success count, trials, and means over the successful trials."""
+#: the rates of a table, each a flag metric counted over a condition's rollouts: summary key,
+#: metric, what
+RATES = (("success", "success", "rollouts that walked the commanded steps"),
+         ("fell", "fell", "rollouts that fell"),
+         ("defensive", "defensive", "rollouts that chose the defensive fall"))
+
+
+def _index_stat(success, speed, eff):
+    """The evaluation index of section 2.5 of weighted rollouts (a function of weights (m, n)):
+    success rate, mean speed and mean efficiency over the successful ones (0 where none)."""
     from gaitjax.metrics.biped import evaluation_index
+
+    s = success.astype(np.float64)
+    v = np.where(s > 0, speed, 0.0)
+    e = np.where(s > 0, eff, 0.0)
+
+    def stat(w):
+        n_ok = w @ s
+        rate = n_ok / w.sum(1)
+        mv = np.where(n_ok > 0, (w @ (s * v)) / np.maximum(n_ok, 1e-300), 0.0)
+        me = np.where(n_ok > 0, (w @ (s * e)) / np.maximum(n_ok, 1e-300), 0.0)
+        return np.array([evaluation_index(r, a, b) for r, a, b in zip(rate, mv, me)])
+
+    return stat
+
+
+def summarise(res, labels, keys, *, resamples: int = 2000, seed: int = 0, level: float = 0.95):
+    """Per label group: the success count, the rollouts, and the means over the successful ones,
+    each measured entry with its interval over the group's rollouts (``<key>_lo``, ``<key>_hi``;
+    ``<key>_n`` the rollouts a mean is over): rates by Clopper-Pearson, means by the expanded
+    percentile bootstrap (:func:`gaitjax.stats.reduce_replicates`), the evaluation index by the
+    expanded percentile bootstrap of the rollouts (see the module docstring)."""
+    from gaitjax.metrics.biped import evaluation_index
+    from gaitjax.studies import intervals as ci
 
     out = {}
     lab = np.array(["/".join(x) for x in labels])
-    for name in dict.fromkeys(lab):
+    for gi, name in enumerate(dict.fromkeys(lab)):
         m = lab == name
-        ok = m & (res["success"] > 0)
-        n_ok, n = int(ok.sum()), int(m.sum())
-        mean = lambda k: float(np.mean(res[k][ok])) if n_ok else float("nan")  # noqa: E731
+        succ = np.asarray(res["success"])[m] > 0
+        n_ok, n = int(succ.sum()), int(m.sum())
         row = {"success": n_ok, "trials": n}
-        for k in keys:
-            row[k] = mean(k)
+        lo, hi = ci.binomial_interval(n_ok, n, level)
+        row["success_rate"] = n_ok / n
+        row["success_rate_lo"], row["success_rate_hi"] = float(lo), float(hi)
+        if keys:
+            vals = np.stack([np.asarray(res[k], np.float64)[m] for k in keys])
+            red = ci.mean_interval(vals, np.broadcast_to(succ, vals.shape), resamples=resamples,
+                                   seed=[seed, gi, 0], level=level)
+            for j, k in enumerate(keys):
+                row[k] = float(red["mean"][j])
+                row[f"{k}_lo"], row[f"{k}_hi"] = float(red["mean_lo"][j]), float(red["mean_hi"][j])
+                row[f"{k}_n"] = int(red["n_ok"][j])
         row["index"] = (evaluation_index(n_ok / n, row.get("walk_speed", 0.0) if n_ok else 0.0,
                                          row.get("efficiency", 0.0) if n_ok else 0.0) if n else float("nan"))
-        row["fell"] = int((m & (res["fell"] > 0)).sum())
-        row["defensive"] = int((m & (res["defensive"] > 0)).sum())
+        if n and "walk_speed" in res and "efficiency" in res:
+            g = ci.group_interval(_index_stat(succ, np.asarray(res["walk_speed"], np.float64)[m],
+                                              np.asarray(res["efficiency"], np.float64)[m]), n,
+                                  resamples=resamples, seed=[seed, gi, 1], level=level)
+            row["index_lo"], row["index_hi"] = g["lo"], g["hi"]
+        for key, metric, _doc in RATES[1:]:
+            k = int((np.asarray(res[metric])[m] > 0).sum())
+            lo, hi = ci.binomial_interval(k, n, level)
+            row[key] = k
+            row[f"{key}_rate"] = k / n
+            row[f"{key}_rate_lo"], row[f"{key}_rate_hi"] = float(lo), float(hi)
         out[name] = row
     return out
+
+
+def write_intervals(g, summary, keys, level: float = 0.95) -> None:
+    """The table with its intervals in the subgroup ``intervals`` of ``g`` (replacing it), over
+    ``condition`` (the summary's labels): ``success_rate``, ``fell_rate``, ``defensive_rate``
+    (with ``_n``, the rollouts), the means of ``keys`` over the successful rollouts (``_n``: how
+    many), ``index``; each with ``_lo`` and ``_hi`` in its units."""
+    from gaitjax.robots.biped import BIPED
+    from gaitjax.rollout import metric_specs
+    from gaitjax.studies import intervals as ci
+
+    if "intervals" in g:
+        del g["intervals"]
+    specs = {m.name: m for m in metric_specs(BIPED)}
+    labels = list(summary)
+    rows = [summary[x] for x in labels]
+    qs = {}
+    for key, _metric, doc in RATES:
+        rk = "success_rate" if key == "success" else f"{key}_rate"
+        qs[rk] = {"value": [r[rk] for r in rows], "lo": [r[f"{rk}_lo"] for r in rows],
+                  "hi": [r[f"{rk}_hi"] for r in rows], "n": [r["trials"] for r in rows],
+                  "units": "1", "long_name": f"fraction of the {doc}", "method": ci.CI_RATE}
+    for k in keys:
+        spec = specs.get(k)
+        qs[k] = {"value": [r[k] for r in rows], "lo": [r[f"{k}_lo"] for r in rows],
+                 "hi": [r[f"{k}_hi"] for r in rows], "n": [r[f"{k}_n"] for r in rows],
+                 "units": spec.unit if spec else "1",
+                 "long_name": f"mean over the successful rollouts: {spec.doc if spec else k}",
+                 "method": ci.CI_MEAN}
+    if all("index_lo" in r for r in rows):
+        qs["index"] = {"value": [r["index"] for r in rows], "lo": [r["index_lo"] for r in rows],
+                       "hi": [r["index_hi"] for r in rows], "n": [r["trials"] for r in rows],
+                       "units": "1", "long_name": "evaluation index of section 2.5 (success rate, "
+                       "velocity and efficiency, each scaled; larger is better)",
+                       "method": ci.CI_POOLED}
+    ci.write_table(g.create_group("intervals"), "condition", labels, qs, level,
+                   dim_attrs={"long_name": "condition of the table: gait/terrain or course/mode"})
+
+
+def intervals_report(summary, keys, first: str, paper=None, level: float = 0.95) -> str:
+    """The table as text, every measured entry ``value [lo, hi]``: the rates (success ``k/n
+    [lo, hi]`` with the seed's count beside it where ``paper`` gives one, falls, defensive
+    falls) and the evaluation index; then the means over the successful rollouts."""
+    from gaitjax.studies.intervals import fmt_ci, fmt_rate
+    from gaitjax.tables import table
+
+    rows = []
+    for label, r in summary.items():
+        row = [label, fmt_rate(r["success"], r["trials"], r["success_rate_lo"], r["success_rate_hi"])]
+        if paper is not None:
+            row.append(paper.get(label, "-"))
+        row += [fmt_rate(r["fell"], r["trials"], r["fell_rate_lo"], r["fell_rate_hi"]),
+                fmt_rate(r["defensive"], r["trials"], r["defensive_rate_lo"], r["defensive_rate_hi"]),
+                fmt_ci(r["index"], r.get("index_lo"), r.get("index_hi"))]
+        rows.append(row)
+    heads = [first, "success [rate CI]"] + (["seed (of 20)"] if paper is not None else []) + \
+        ["fell", "defensive", "index"]
+    out = [table(rows, headers=heads)]
+    for i in range(0, len(keys), 4):  # four means a table keeps the lines readable
+        part = keys[i:i + 4]
+        means = [[label] + [fmt_ci(r[k], r.get(f"{k}_lo"), r.get(f"{k}_hi")) for k in part]
+                 for label, r in summary.items()]
+        out.append(table(means, headers=[first, *part]))
+    out.append(f"  (means over the successful rollouts; value [lo, hi]: {100 * level:g} % interval over "
+               "the condition's rollouts)")
+    return "\n".join(out)
 
 
 def write_group(h5, name, res, labels, summary, label_names=None, attrs=None):
@@ -333,6 +475,15 @@ def plot_traces(t, out, tr, params, png):
         plt.close(fig)
 
 
+def _rate_err(summary, labels):
+    """(2, n) error bars (%) of the success rates' intervals, or None without them."""
+    rows = [summary[x] for x in labels]
+    if not all("success_rate_lo" in r for r in rows):
+        return None
+    return np.array([[100 * (r["success_rate"] - r["success_rate_lo"]) for r in rows],
+                     [100 * (r["success_rate_hi"] - r["success_rate"]) for r in rows]])
+
+
 def plot_tables(s1, s3, png):
     import matplotlib
 
@@ -344,16 +495,18 @@ def plot_tables(s1, s3, png):
     w = 0.25
     for j, t in enumerate(terrains):
         vals = [100 * s1[f"{g}/{t}"]["success"] / s1[f"{g}/{t}"]["trials"] for g in gaits]
-        ax[0].bar(np.arange(3) + (j - 1) * w, vals, w, label=t)
+        ax[0].bar(np.arange(3) + (j - 1) * w, vals, w, label=t, yerr=_rate_err(s1, [f"{g}/{t}" for g in gaits]),
+                  capsize=2, error_kw={"elinewidth": 0.8})
     ax[0].set_xticks(range(3))
     ax[0].set_xticklabels(gaits)
-    ax[0].set_ylabel("success over 10 steps [%]")
+    ax[0].set_ylabel("success over 10 steps [%]\n(95 % Clopper-Pearson intervals)")
     ax[0].set_title("Table 1: each module alone")
     ax[0].legend(fontsize=8)
     modes = list(MODES)
     for j, c in enumerate(COURSES):
         vals = [100 * s3[f"{c}/{m}"]["success"] / s3[f"{c}/{m}"]["trials"] for m in modes]
-        ax[1].bar(np.arange(4) + (j - 0.5) * 0.35, vals, 0.35, label=f"course {c}")
+        ax[1].bar(np.arange(4) + (j - 0.5) * 0.35, vals, 0.35, label=f"course {c}",
+                  yerr=_rate_err(s3, [f"{c}/{m}" for m in modes]), capsize=2, error_kw={"elinewidth": 0.8})
     ax[1].set_xticks(range(4))
     ax[1].set_xticklabels(modes)
     ax[1].set_title("Table 3: courses of section 6.1")
@@ -365,8 +518,10 @@ def plot_tables(s1, s3, png):
 
 def check_args(a) -> None:
     """Validate the command's options (raises UserError, before anything is compiled)."""
-    if a.trials < 1:
-        raise UserError(f"--trials must be at least 1, got {a.trials}")
+    if a.replicates < 1:
+        raise UserError(f"--replicates must be at least 1, got {a.replicates}")
+    if a.resamples < 1 or not 0 < a.level < 1:
+        raise UserError(f"need --resamples >= 1 and 0 < --level < 1, got {a.resamples}, {a.level:g}")
     if a.seed < 0:
         raise UserError(f"--seed must be non-negative, got {a.seed}")
     if not (math.isfinite(a.duration) and a.duration > SETTLE):
@@ -381,7 +536,11 @@ def main(argv=None, prog: str = "gaitjax study biped") -> int:
     ap = OneLineParser(prog=prog, description=__doc__.split("\n")[0])
     ap.add_argument("-o", "--out", required=True, help="HDF5 results file")
     ap.add_argument("--png", default=None, help="prefix of the PNG figures")
-    ap.add_argument("--trials", type=int, default=20, help="randomised trials per condition")
+    ap.add_argument("--replicates", "--trials", dest="replicates", type=int, default=REPLICATES,
+                    help=f"randomised rollouts per condition, each with its own key and draws (default "
+                         f"{REPLICATES}, sized for a CPU; the seed's tables are of 20 trials)")
+    ap.add_argument("--resamples", type=int, default=2000, help="bootstrap resamples of the intervals")
+    ap.add_argument("--level", type=float, default=0.95, help="confidence level of the intervals")
     ap.add_argument("--duration", type=float, default=DURATION,
                     help=f"simulated seconds per rollout (default {DURATION:g}: ten static steps fit; in a "
                          "shorter rollout a walk that has not done its steps is not a success)")
@@ -400,13 +559,29 @@ def main(argv=None, prog: str = "gaitjax study biped") -> int:
     return 0
 
 
+def _paper_success(kind: str) -> dict[str, str]:
+    """The seed's success counts (of 20 trials) by label, for the column beside ours."""
+    if kind == "table1":
+        return {f"{g}/{t}": f"{PAPER_TABLE1[g][t]}/20" for g in GAITS for t in TERRAINS if t in PAPER_TABLE1[g]}
+    out = {}
+    for c in COURSES:
+        for m in MODES:
+            key = f"sbg-{c}" if m == "sbg" else m
+            if key in PAPER_TABLE3:
+                out[f"{c}/{m}"] = f"{PAPER_TABLE3[key][0]}/20"
+    return out
+
+
 def _run(a) -> None:
     from gaitjax.store import netcdf
-    from gaitjax.tables import summary_table
+    from gaitjax.studies.intervals import info as ci_info
 
     only = set(a.only or ("table1", "courses", "traces"))
     keys1 = ["walk_speed", "walk_time", "e_step", "e_sup_sag", "e_sup_lat", "e_sup", "efficiency"]
-    run_attrs = {"duration": a.duration, "trials": a.trials, "seed": a.seed}
+    keys3 = keys1 + ["steps_static", "steps_mpg", "steps_mlip", "transitions"]
+    run_attrs = {"duration": a.duration, "trials": a.replicates, "replicates": a.replicates, "seed": a.seed,
+                 **ci_info(a.resamples, a.seed, a.level)}
+    opts = dict(resamples=a.resamples, seed=a.seed, level=a.level)
     s1 = s3 = None
     try:
         h5 = netcdf.open_file(a.out, "a")
@@ -419,19 +594,23 @@ def _run(a) -> None:
         netcdf.describe(h5, "gaitjax study biped: the sensor-based gait generator's walks and courses",
                         history=f"gaitjax study biped: {', '.join(sorted(only))}")
         if "table1" in only:
-            print("Table 1", flush=True)
-            rows, labels = table1_rows(a.trials, a.seed)
-            res = run_rows(ev, rows, a.seed)
-            s1 = summarise(res, labels, keys1)
+            print(f"Table 1 ({a.replicates} rollouts per condition)", flush=True)
+            rows, labels = table1_rows(a.replicates, a.seed)
+            cells, reps = replicate_index(labels)
+            res = run_rows(ev, rows, a.seed, cells=cells, replicates=reps)
+            s1 = summarise(res, labels, keys1, **opts)
             write_group(h5, "table1", res, labels, s1, label_names=("gait", "terrain"), attrs=run_attrs)
-            print(summary_table(s1, first="gait/terrain"))
+            write_intervals(h5["table1"], s1, keys1, a.level)
+            print(intervals_report(s1, keys1, "gait/terrain", _paper_success("table1"), a.level))
         if "courses" in only:
-            print("Courses (Table 3)", flush=True)
-            rows, labels = course_rows(a.trials, a.seed)
-            res = run_rows(ev, rows, a.seed + 1000)
-            s3 = summarise(res, labels, keys1 + ["steps_static", "steps_mpg", "steps_mlip", "transitions"])
+            print(f"Courses (Table 3, {a.replicates} rollouts per condition)", flush=True)
+            rows, labels = course_rows(a.replicates, a.seed)
+            cells, reps = replicate_index(labels)
+            res = run_rows(ev, rows, a.seed + 1000, cells=cells, replicates=reps)
+            s3 = summarise(res, labels, keys3, **opts)
             write_group(h5, "courses", res, labels, s3, label_names=("course", "mode"), attrs=run_attrs)
-            print(summary_table(s3, first="course/mode"))
+            write_intervals(h5["courses"], s3, keys3, a.level)
+            print(intervals_report(s3, keys3, "course/mode", _paper_success("courses"), a.level))
         if "traces" in only:
             print("Traces (Figs. 7-8)", flush=True)
             t, out, tr = traces(ev, a.seed)
