@@ -7,13 +7,18 @@ name       what it runs
 =========  ==================================================================================
 ``rise``   RiSE feedforward against feedback force profiles on the wall (Figs. 8-9)
 ``biped``  the biped's Table 1, the two courses with the gait selector (Table 3), Figs. 7-8
+``rhex``   RHex Table I (f_e and f_s gaits before and after) and the coordination plane's sweet spots
 =========  ==================================================================================
+
+Every measured entry of a study's tables is printed and stored as ``value [lo, hi]``, its
+interval over the trials or replicate rollouts (:mod:`gaitjax.studies.intervals`).
 """
 
 #: study name -> (module, one-line description)
 STUDIES = {
     "rise": ("gaitjax.studies.rise", "RiSE feedforward vs feedback force profiles on the wall (Figs. 8-9)"),
     "biped": ("gaitjax.studies.biped", "biped Table 1, the two courses with the gait selector (Table 3), Figs. 7-8"),
+    "rhex": ("gaitjax.studies.rhex", "RHex Table I and the coordination plane's sweet spots, with intervals"),
 }
 
 __all__ = ["STUDIES"]

@@ -1,0 +1,476 @@
+"""RHex seed ("Gait Generation and Optimization for Legged Robots"): Table I and the sweet spots
+of the coordination plane (Fig. 6), every measured entry with its interval over replicates.
+
+Run ``gaitjax study rhex -o rhex.h5``. Two parts (``--only table1`` / ``--only sweet-spots``):
+
+- **Table I** (section IV-A.1, optimisation of the walking gait for f_e and f_s): the seed lists,
+  for the f_e and the f_s optimisation, the specific resistance and the velocity before and
+  after, and the descents that succeeded. gaitjax evaluates each gait ``--replicates`` times
+  (replicate r of gait g has the key ``replicate_keys(seed, g, r)``: its own start; on linoleum
+  the ground is flat, so the start is all that differs) on RHex 1.0 on linoleum for the window of
+  the shipped specs ``sweeps/rhex_walk_fe.toml`` / ``rhex_walk_fs.toml``, and reports f_e (the
+  specific resistance, RHex eq. (5)), f_s (RHex eq. (6)) and the velocity as the mean over the
+  surviving replicates with its expanded percentile bootstrap interval
+  (:func:`gaitjax.stats.reduce_replicates`), and the survival with its Clopper-Pearson interval.
+  *Before* is the hand-made tripod both specs start from (their ``init`` values). *After* is
+  the best gait of an optimisation, given by ``--fe-after`` / ``--fs-after``: an optimisation
+  file of ``gaitjax optimize sweeps/rhex_walk_fe.toml`` (its best sample of its fixed
+  parameters) or ``name=value,...`` settings over the spec's start. Without them the after rows
+  say "not computed" (an optimisation of 400 evaluations is a GPU job, not part of this
+  study's run). What the model cannot give is said so in the output, not invented: the
+  descents' success (the seed's "failed" descents were judged by the experimenter), the range
+  on one set of batteries (no battery in the model). The seed's "Spec. Res." row of its f_s
+  column is printed beside our f_e (the table does not say whether it is f_e or f_s; the row
+  f_s gives ours).
+- **Sweet spots** (section IV-B, Fig. 6): the best cell of each terrain's k_ff x k_cd panel of a
+  replicated coordination sweep (``sweeps/rhex_coordination_replicates_cpu.toml``, the default,
+  run into ``<output>.coordination.h5`` and resumed there; or ``--coordination FILE.h5``, e.g.
+  of the GPU spec ``sweeps/rhex_coordination_replicates.toml``) with its ``[lo, hi]`` and
+  survival (:func:`gaitjax.store.panels.panel_minima`), and how many of the panel's cells are
+  statistically indistinguishable from it: eligible cells (survival >= ``--min-survival``)
+  whose interval reaches down to the best cell's upper end, lo <= hi_best (the criterion of
+  :func:`gaitjax.analysis.low_cost_regions`' ``plausible``), with the k_ff and k_cd range
+  they span.
+
+The HDF5 file (netCDF-4): ``table1`` over ``gait`` (before, after_fe, after_fs) with ``f_e``,
+``f_s``, ``speed`` and ``survival``, each with ``_lo``, ``_hi``, ``_n``, the seed's values and the
+quantities not computed in attributes; ``sweet_spots`` over ``panel`` (the terrains), see
+:func:`write_sweet_spots`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import time
+
+import numpy as np
+
+from gaitjax.errors import OneLineParser, UserError
+
+#: the shipped specs of the two optimisations of Table I
+SPECS = {"f_e": "rhex_walk_fe", "f_s": "rhex_walk_fs"}
+#: the coordination sweep the sweet spots come from by default
+COORDINATION = "rhex_coordination_replicates_cpu"
+REPLICATES = 8  #: rollouts per gait by default
+GAITS = ("before", "after_fe", "after_fs")
+#: the seed's Table I: per optimisation, specific resistance and velocity (m/s) before and after,
+#: and the descents that succeeded of those run
+PAPER_TABLE1 = {"f_e": {"spec_res": (2.0, 0.6), "speed": (0.5, 1.2), "descents": (4, 10)},
+                "f_s": {"spec_res": (4.0, 0.7), "speed": (0.8, 2.4), "descents": (2, 5)}}
+#: Table I's quantities (and the text's beside it) the model does not give, and why
+NOT_COMPUTED = {
+    "descents": "descents success/total: not computed, the seed's 'failed' descents were judged by the "
+                "experimenter (poor starts, anomalous measurements); gaitjax optimize reports each run's "
+                "best and why it stopped instead",
+    "battery_range": "range on one set of batteries (3.3 km, up from 750 m): not computed, the model has no "
+                     "battery",
+}
+#: the quantities of Table I: metric, units, what
+QUANTITIES = (("f_e", "1", "specific resistance P_av / (m g v_av), RHex eq. (5), total power"),
+              ("f_s", "s^2/m^2", "speed criterion P_av / (m g v_av^3), RHex eq. (6)"),
+              ("speed", "m/s", "average velocity along the initial heading over the window"))
+
+
+# ---- Table I -----------------------------------------------------------------------------------
+def start_gait(spec) -> dict[str, float]:
+    """The hand-made gait an optimisation spec starts from: its fixed values and every free
+    parameter's ``init``."""
+    return {**spec.fixed, **{f.param: float(f.init) for f in spec.free}}
+
+
+def parse_after(arg: str, spec) -> tuple[dict[str, float], str]:
+    """The *after* gait of ``--fe-after`` / ``--fs-after``: an optimisation file's best sample
+    (with that file's fixed values), or ``name=value,...`` over the spec's start. Returns
+    (parameters, where they came from)."""
+    if os.path.isfile(arg):
+        return _best_of_file(arg, spec), f"best of {os.path.basename(arg)}"
+    gait = start_gait(spec)
+    names = set(spec.params.names)
+    for item in (x.strip() for x in arg.split(",") if x.strip()):
+        if "=" not in item:
+            raise UserError(f"{arg}: neither an optimisation file nor name=value settings")
+        k, v = (p.strip() for p in item.split("=", 1))
+        if k not in names:
+            raise UserError(f"{arg}: unknown parameter {k!r} of {spec.robot}/{spec.gait}")
+        try:
+            gait[k] = float(v)
+        except ValueError:
+            raise UserError(f"{arg}: {k}: expected a number, got {v!r}") from None
+    return gait, f"settings {arg}"
+
+
+def _best_of_file(path: str, spec) -> dict[str, float]:
+    from gaitjax.store import netcdf
+    from gaitjax.store.optimization import load_optimization
+
+    d = load_optimization(path)
+    if d.attrs.get("robot") not in ("rhex", "rhex-v1.5") or d.attrs.get("gait") != "clock":
+        raise UserError(f"{path}: an optimisation of {d.attrs.get('robot')}/{d.attrs.get('gait')}, "
+                        "not of RHex's clock gait")
+    if len(d.labels) != 1:
+        raise UserError(f"{path}: has {len(d.labels)} optimisation points; Table I needs one")
+    if not (d.best_done[0] and np.isfinite(d.best_cost[0])):
+        raise UserError(f"{path}: the optimisation has no finite best yet")
+    with netcdf.open_file(path, "r") as f:
+        content = json.loads(f.attrs["spec_content"])
+    gait = {**{k: float(v) for k, v in content.get("fixed", {}).items()}}
+    gait.update({k: float(v) for k, v in zip(d.free, d.best_x[0])})
+    return gait
+
+
+def table_one(*, replicates: int = REPLICATES, seed: int = 0, after=None, resamples: int = 2000,
+              level: float = 0.95, duration: float | None = None, settle: float | None = None,
+              log=print) -> dict:
+    """Evaluate Table I's gaits with ``replicates`` rollouts each (one batched evaluation).
+
+    ``after``: ``{"f_e": arg, "f_s": arg}`` (:func:`parse_after`), either may be missing.
+    ``duration``, ``settle``: another window than the specs' (tests). Returns ``{"gaits":
+    {gait: {"params", "source", "metrics" (replicates,) or None, quantity: {"value", "lo",
+    "hi", "n"}, "survival": {...}}}, "settings": {...}}``."""
+    from gaitjax.batch import BatchEvaluator
+    from gaitjax.registry import REGISTRY, get_evaluator
+    from gaitjax.rollout import replicate_keys
+    from gaitjax.shipped import resolve_spec
+    from gaitjax.studies import intervals as ci
+    from gaitjax.sweep.spec import load_spec
+
+    if replicates < 1:
+        raise UserError(f"--replicates must be at least 1, got {replicates}")
+    specs = {k: load_spec(resolve_spec(v), REGISTRY) for k, v in SPECS.items()}
+    base = specs["f_e"]
+    duration = float(base.duration if duration is None else duration)
+    settle = float(base.settle if settle is None else settle)
+    if not 0 <= settle < duration:
+        raise UserError(f"--settle must lie in [0, duration), got {settle:g} for {duration:g}")
+    gaits = {"before": (start_gait(base), "hand-made tripod (the specs' init)")}
+    for key, gname in (("f_e", "after_fe"), ("f_s", "after_fs")):
+        arg = (after or {}).get(key)
+        if arg:
+            gaits[gname] = parse_after(arg, specs[key])
+    ev = get_evaluator(base.robot, base.gait, duration, settle)
+    bev = BatchEvaluator(ev)
+    names = sorted({k for p, _ in gaits.values() for k in p})
+    defaults = ev.param_set.fill({}, ev.dtype)
+    order = list(gaits)
+    flat = {n: np.repeat(np.array([gaits[g][0].get(n, defaults[n]) for g in order], np.float64), replicates)
+            for n in names}
+    cells = np.repeat(np.array([GAITS.index(g) for g in order], np.int64), replicates)
+    reps = np.tile(np.arange(replicates, dtype=np.int64), len(order))
+    t0 = time.perf_counter()
+    done = bev.evaluate(bev.rows(flat, replicate_keys(seed, cells, reps)))
+    log(f"Table I: {len(order)} gaits x {replicates} rollouts of {duration:g} s in "
+        f"{time.perf_counter() - t0:.1f} s")
+    out = {}
+    for gi, g in enumerate(GAITS):
+        if g not in gaits:
+            out[g] = {"params": None, "source": None, "metrics": None}
+            continue
+        sel = slice(order.index(g) * replicates, (order.index(g) + 1) * replicates)
+        met = {k: np.asarray(v)[sel] for k, v in done.metrics.items()}
+        alive = np.asarray(met["failed"]) == 0
+        vals = np.stack([np.asarray(met[q], np.float64) for q, *_ in QUANTITIES])
+        red = ci.mean_interval(vals, np.broadcast_to(alive, vals.shape), resamples=resamples,
+                               seed=[seed, gi], level=level)
+        row = {"params": gaits[g][0], "source": gaits[g][1], "metrics": met}
+        for j, (q, *_rest) in enumerate(QUANTITIES):
+            row[q] = {"value": float(red["mean"][j]), "lo": float(red["mean_lo"][j]),
+                      "hi": float(red["mean_hi"][j]), "n": int(red["n_ok"][j])}
+        lo, hi = ci.binomial_interval(int(alive.sum()), replicates, level)
+        row["survival"] = {"value": float(alive.mean()), "lo": float(lo), "hi": float(hi),
+                           "n": replicates, "k": int(alive.sum())}
+        out[g] = row
+    return {"gaits": out, "settings": {"replicates": replicates, "seed": seed, "duration": duration,
+                                       "settle": settle, "robot": base.robot, "terrain": "linoleum",
+                                       "resamples": resamples, "level": level}}
+
+
+def table_one_report(t1) -> str:
+    """Table I as the seed lays it out, a column per optimisation, ours ``value [lo, hi]``
+    beside the seed's value; then what is not computed."""
+    from gaitjax.studies.intervals import fmt_ci
+    from gaitjax.tables import table
+
+    s = t1["settings"]
+    g = t1["gaits"]
+    pct = f"{100 * s['level']:g} %"
+
+    def cell(gait, q):
+        r = g[gait]
+        if r["metrics"] is None:
+            opt = "fe" if gait == "after_fe" else "fs"
+            return f"not computed (no --{opt}-after)"
+        v = r[q]
+        return fmt_ci(v["value"], v["lo"], v["hi"])
+
+    def surv(gait):
+        r = g[gait]
+        if r["metrics"] is None:
+            return "-"
+        v = r["survival"]
+        return f"{v['k']}/{v['n']} [{v['lo']:.2f}, {v['hi']:.2f}]"
+
+    rows = []
+    for label, q, pk in (("Spec. Res. (f_e)", "f_e", "spec_res"), ("velocity (m/s)", "speed", "speed"),
+                         ("f_s (s^2/m^2)", "f_s", None), ("survived", None, None)):
+        for when, i in (("before", 0), ("after", 1)):
+            row = [f"{label} - {when}" if when == "before" else "  - after"]
+            for opt, gafter in (("f_e", "after_fe"), ("f_s", "after_fs")):
+                gait = "before" if when == "before" else gafter
+                row.append(surv(gait) if q is None else cell(gait, q))
+                row.append(f"{PAPER_TABLE1[opt][pk][i]:.1f}" if pk else "-")
+            rows.append(row)
+    desc = ["descents: success/total", "not computed", "%d / %d" % PAPER_TABLE1["f_e"]["descents"],
+            "not computed", "%d / %d" % PAPER_TABLE1["f_s"]["descents"]]
+    rows.append(desc)
+    lines = [f"Table I: RHex 1.0 ({s['robot']}) on {s['terrain']}, {s['replicates']} rollouts per gait of "
+             f"{s['duration']:g} s (window from {s['settle']:g} s); value [lo, hi]: {pct} interval over the "
+             "surviving rollouts (survival: Clopper-Pearson)",
+             table(rows, headers=["", "f_e optimisation", "seed", "f_s optimisation", "seed"])]
+    for gait in ("after_fe", "after_fs"):
+        if g[gait]["source"]:
+            lines.append(f"  {gait}: {g[gait]['source']}")
+    lines += [f"  {v}" for v in NOT_COMPUTED.values()]
+    lines.append("  (the seed's 'Spec. Res.' of its f_s column may be f_s itself; ours of both is in the "
+                 "f_s row)")
+    return "\n".join(lines)
+
+
+def write_table_one(f, t1) -> None:
+    """Group ``table1`` (replacing it): over ``gait`` (before, after_fe, after_fs; NaN where a
+    gait was not given), ``f_e``, ``f_s``, ``speed`` (means over the surviving rollouts) and
+    ``survival``, each with ``_lo``, ``_hi``, ``_n``; the seed's Table I, the gaits' sources and
+    the quantities not computed in attributes."""
+    from gaitjax.studies import intervals as ci
+
+    if "table1" in f:
+        del f["table1"]
+    g = f.create_group("table1")
+    s = t1["settings"]
+    rows = [t1["gaits"][k] for k in GAITS]
+    nan = {"value": math.nan, "lo": math.nan, "hi": math.nan, "n": 0}
+    qs = {}
+    for q, units, doc in QUANTITIES:
+        vals = [r[q] if r["metrics"] is not None else nan for r in rows]
+        qs[q] = {k: [v[k] for v in vals] for k in ("value", "lo", "hi", "n")} | {
+            "units": units, "long_name": f"mean over the surviving rollouts: {doc}", "method": ci.CI_MEAN}
+    vals = [r["survival"] if r["metrics"] is not None else nan for r in rows]
+    qs["survival"] = {k: [v[k] for v in vals] for k in ("value", "lo", "hi", "n")} | {
+        "units": "1", "long_name": "fraction of the rollouts that did not fail", "method": ci.CI_RATE}
+    ci.write_table(g, "gait", GAITS, qs, s["level"],
+                   dim_attrs={"long_name": "before: the hand-made tripod the specs start from; after_fe, "
+                                           "after_fs: the best gaits of the f_e and f_s optimisations"})
+    g.attrs["paper_table1"] = json.dumps(PAPER_TABLE1)
+    g.attrs["not_computed"] = json.dumps(NOT_COMPUTED)
+    g.attrs["sources"] = json.dumps({k: t1["gaits"][k]["source"] for k in GAITS})
+    g.attrs["gait_params"] = json.dumps({k: t1["gaits"][k]["params"] for k in GAITS})
+    for k, v in s.items():
+        g.attrs[k] = v
+
+
+# ---- sweet spots -------------------------------------------------------------------------------
+def sweet_spots(path, metric: str = "f_e", stat: str = "mean", min_survival: float = 0.5,
+                x: str = "clock.k_ff", y: str = "clock.k_cd") -> list[dict]:
+    """The best cell of each panel (terrain) of a replicated coordination file and the cells
+    statistically indistinguishable from it (see the module docstring). Each entry: ``panel``,
+    ``value``, ``lo``, ``hi``, ``survival``, ``point`` (every axis), ``index``,
+    ``indistinguishable`` (cells, the best included), ``eligible`` (cells that may be best),
+    ``cells`` (of the panel), and the ``x``, ``y`` range of the indistinguishable cells
+    (``<axis>_range``)."""
+    from gaitjax.store.panels import best_cells, load_results, panels_of
+
+    d = load_results(path, metric, stat, min_survival)
+    if not d.replicates:
+        raise UserError(f"{path}: a single-draw file has no intervals; run a replicated spec such as "
+                        "sweeps/rhex_coordination_replicates_cpu.toml")
+    names = [a.name for a in d.axes]
+    for a in (x, y):
+        if a not in names:
+            raise UserError(f"{path}: no axis {a!r} (axes: {', '.join(names)})")
+    xi, yi = names.index(x), names.index(y)
+    others = [i for i in range(len(names)) if i not in (xi, yi)]
+    elig = d.eligible()
+    out = []
+    for (_coords, combo), pm in zip(panels_of(d, others), best_cells(d, others)):
+        sel: list = [slice(None)] * len(names)
+        for i, k in zip(others, combo):
+            sel[i] = k
+        sel = tuple(sel)
+        e = elig[sel]
+        entry = {"panel": pm.panel, "value": pm.value, "lo": pm.lo, "hi": pm.hi, "survival": pm.survival,
+                 "point": pm.point, "index": pm.index, "cells": int(e.size), "eligible": int(e.sum()),
+                 "indistinguishable": 0, f"{x}_range": (math.nan, math.nan),
+                 f"{y}_range": (math.nan, math.nan)}
+        if pm.value is not None and pm.hi is not None and math.isfinite(pm.hi):
+            lo = d.lo[sel]
+            same = e & np.isfinite(lo) & (lo <= pm.hi)
+            same[tuple(pm.index[i] for i in sorted((xi, yi)))] = True
+            entry["indistinguishable"] = int(same.sum())
+            grids = np.meshgrid(*(np.asarray(d.axes[i].coords, float) for i in sorted((xi, yi))),
+                                indexing="ij")
+            for i, gr in zip(sorted((xi, yi)), grids):
+                v = gr[same]
+                entry[f"{names[i]}_range"] = (float(v.min()), float(v.max()))
+        elif pm.value is not None:
+            entry["indistinguishable"] = 1
+        out.append(entry)
+    return out
+
+
+def sweet_spots_report(spots, path, metric: str = "f_e", x: str = "clock.k_ff", y: str = "clock.k_cd",
+                       level: float = 0.95) -> str:
+    from gaitjax.studies.intervals import fmt, fmt_ci
+    from gaitjax.tables import table
+
+    rows = []
+    for s in spots:
+        panel = ", ".join(f"{k.split('.')[-1]}={v}" for k, v in s["panel"].items()) or "all"
+        if s["value"] is None:
+            rows.append([panel, "no cell survives", "-", "-", "-", f"0/{s['cells']}", "-", "-"])
+            continue
+        xr_, yr_ = s[f"{x}_range"], s[f"{y}_range"]
+        rows.append([panel, fmt_ci(s["value"], s["lo"], s["hi"]), f"{s['survival']:.0%}",
+                     fmt(s["point"][x], ".3g"), fmt(s["point"][y], ".3g"),
+                     f"{s['indistinguishable']}/{s['eligible']}",
+                     f"{fmt(xr_[0], '.3g')}-{fmt(xr_[1], '.3g')}", f"{fmt(yr_[0], '.3g')}-{fmt(yr_[1], '.3g')}"])
+    xs, ys = x.split(".")[-1], y.split(".")[-1]
+    head = [f"Sweet spots of {os.path.basename(str(path))}: the least mean {metric} of each panel with its "
+            f"{100 * level:g} % interval over the surviving replicates; indistinguishable: eligible cells whose "
+            "interval reaches the best's upper end (of the eligible cells)"]
+    return "\n".join(head + [table(rows, headers=["panel", f"{metric} [lo, hi]", "survival", xs, ys,
+                                                  "indistinguishable", f"{xs} range", f"{ys} range"])])
+
+
+def write_sweet_spots(f, spots, path, metric: str, x: str, y: str, min_survival: float,
+                      level: float) -> None:
+    """Group ``sweet_spots`` (replacing it), over ``panel`` (the panels' labels): the best cell's
+    ``<metric>`` with ``_lo``, ``_hi``, its ``survival``, its ``<x>`` and ``<y>``; the
+    ``indistinguishable`` and ``eligible`` cell counts and the ``<x>_min`` ... ``<y>_max`` range
+    of the indistinguishable cells."""
+    from gaitjax.store import netcdf
+    from gaitjax.studies import intervals as ci
+
+    if "sweet_spots" in f:
+        del f["sweet_spots"]
+    g = f.create_group("sweet_spots")
+    labels = [", ".join(f"{k}={v}" for k, v in s["panel"].items()) or "all" for s in spots]
+    num = lambda v: math.nan if v is None else float(v)  # noqa: E731
+    ci.write_table(g, "panel", labels, {metric: {
+        "value": [num(s["value"]) for s in spots], "lo": [num(s["lo"]) for s in spots],
+        "hi": [num(s["hi"]) for s in spots], "units": "1",
+        "long_name": f"least mean {metric} of the panel over the surviving replicates",
+        "method": "expanded percentile bootstrap of the mean over the replicates (the sweep file's)"}},
+        level, dim_attrs={"long_name": "panel of the coordination plane (terrain)"})
+    p = g["panel"]
+    netcdf.variable(g, "survival", np.array([num(s["survival"]) for s in spots]), (p,), units="1",
+                    long_name="fraction of the best cell's replicates that survived")
+    for a in (x, y):
+        netcdf.variable(g, a.split(".")[-1], np.array([num(s["point"].get(a)) if s["point"] else math.nan
+                                                       for s in spots]), (p,), units="1",
+                        long_name=f"{a} of the best cell")
+        for end, j in (("min", 0), ("max", 1)):
+            netcdf.variable(g, f"{a.split('.')[-1]}_{end}", np.array([s[f"{a}_range"][j] for s in spots]),
+                            (p,), units="1", long_name=f"{'least' if j == 0 else 'greatest'} {a} of the "
+                            "cells indistinguishable from the best")
+    for k, doc in (("indistinguishable", "eligible cells whose interval reaches the best cell's upper end "
+                                         "(the best included)"),
+                   ("eligible", "cells with survival >= min_survival"), ("cells", "cells of the panel")):
+        netcdf.variable(g, k, np.array([s[k] for s in spots], np.int64), (p,), units="1", long_name=doc)
+    g.attrs.update({"source_file": os.path.basename(str(path)), "metric": metric,
+                    "min_survival": float(min_survival),
+                    "criterion": "indistinguishable: lo_cell <= hi_best (the intervals of the cell and of the "
+                                 "best overlap above the best's value), as gaitjax regions' plausible"})
+
+
+def coordination_file(arg: str, out: str, log=print) -> str:
+    """The replicated coordination results file of ``--coordination``: an existing ``.h5`` as
+    it is, else a spec (path or shipped name) run (or resumed) into ``<out>.coordination.h5``."""
+    if arg.endswith((".h5", ".nc")):
+        if not os.path.isfile(arg):
+            raise UserError(f"{arg}: no such results file")
+        return arg
+    from gaitjax.registry import REGISTRY
+    from gaitjax.runner import run_sweep
+    from gaitjax.shipped import resolve_spec
+    from gaitjax.sweep.spec import load_spec
+
+    spec = load_spec(resolve_spec(arg), REGISTRY)
+    if spec.replicates is None:
+        raise UserError(f"{arg}: the spec has no [replicates]; the sweet spots need intervals")
+    target = os.path.splitext(out)[0] + ".coordination.h5"
+    t0 = time.perf_counter()
+    rep = run_sweep(spec, target, progress=False)
+    log(f"coordination: {spec.name}, {rep.computed} rollouts computed ({rep.failed} failed) in "
+        f"{time.perf_counter() - t0:.1f} s into {target}")
+    return target
+
+
+def main(argv=None, prog: str = "gaitjax study rhex") -> int:
+    ap = OneLineParser(prog=prog, description=__doc__.splitlines()[0])
+    ap.add_argument("-o", "--output", default="rhex.h5", help="HDF5 results file")
+    ap.add_argument("--only", choices=("table1", "sweet-spots"), action="append")
+    ap.add_argument("--replicates", type=int, default=REPLICATES, help="rollouts per Table I gait")
+    ap.add_argument("--fe-after", default=None,
+                    help="Table I's f_e-optimised gait: an optimisation file or name=value,... settings")
+    ap.add_argument("--fs-after", default=None, help="Table I's f_s-optimised gait, likewise")
+    ap.add_argument("--duration", type=float, default=None, help="Table I's rollout (s; default the specs')")
+    ap.add_argument("--settle", type=float, default=None, help="start of Table I's window (s)")
+    ap.add_argument("--coordination", default=COORDINATION,
+                    help="a replicated coordination results file (.h5), or a spec to run into "
+                         "OUTPUT.coordination.h5 (default the shipped " + COORDINATION + ")")
+    ap.add_argument("--metric", default="f_e", help="the sweet spots' metric")
+    ap.add_argument("--min-survival", type=float, default=0.5,
+                    help="survival a cell needs to be a sweet spot")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--resamples", type=int, default=2000, help="bootstrap resamples of Table I's intervals")
+    ap.add_argument("--level", type=float, default=0.95, help="confidence level of Table I's intervals")
+    a = ap.parse_args(argv)
+    only = set(a.only or ("table1", "sweet-spots"))
+    try:
+        if a.replicates < 1 or a.resamples < 1 or not 0 < a.level < 1 or a.seed < 0:
+            raise UserError(f"need --replicates >= 1, --resamples >= 1, 0 < --level < 1, --seed >= 0; got "
+                            f"{a.replicates}, {a.resamples}, {a.level:g}, {a.seed}")
+        folder = os.path.dirname(os.path.abspath(a.output))
+        if not os.path.isdir(folder):
+            raise UserError(f"{a.output}: no such directory {folder}")
+        from gaitjax.runtime import setup
+        from gaitjax.store import netcdf
+        from gaitjax.studies.intervals import info as ci_info
+
+        setup()  # as the gaitjax command does: quiet logs, GAITJAX_CACHE (default ~/.cache/gaitjax)
+        say = lambda s: print(s, file=sys.stderr, flush=True)  # noqa: E731
+        t1 = spots = None
+        if "table1" in only:
+            t1 = table_one(replicates=a.replicates, seed=a.seed, after={"f_e": a.fe_after, "f_s": a.fs_after},
+                           resamples=a.resamples, level=a.level, duration=a.duration, settle=a.settle, log=say)
+        if "sweet-spots" in only:
+            path = coordination_file(a.coordination, a.output, log=say)
+            spots = sweet_spots(path, a.metric, min_survival=a.min_survival)
+            from gaitjax.store.panels import load_results
+
+            spot_level = load_results(path, a.metric).level
+        with netcdf.open_file(a.output, "a") as f:
+            netcdf.describe(f, "gaitjax study rhex: Table I and the coordination plane's sweet spots, "
+                               "with intervals", history=f"gaitjax study rhex: {', '.join(sorted(only))}")
+            for k, v in ci_info(a.resamples, a.seed, a.level).items():
+                f.attrs[k] = v
+            if t1 is not None:
+                write_table_one(f, t1)
+            if spots is not None:
+                write_sweet_spots(f, spots, path, a.metric, "clock.k_ff", "clock.k_cd", a.min_survival,
+                                  spot_level)
+    except UserError as e:
+        print(f"gaitjax: error: {e}", file=sys.stderr)
+        return 2
+    if t1 is not None:
+        print(table_one_report(t1))
+    if spots is not None:
+        print(sweet_spots_report(spots, path, a.metric, level=spot_level))
+    print(f"wrote {a.output}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
