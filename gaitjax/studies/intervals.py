@@ -17,7 +17,10 @@ Three kinds of interval, each named in the files' ``ci_method`` attributes:
   independently, the ratio taken resample by resample, and the percentiles of that ratio are
   moved outward by :func:`gaitjax.stats.welch_tail` with each side's spread the bootstrap
   spread of its log statistic (the expansion :func:`gaitjax.stats.compare_maps` gives a
-  difference), :func:`group_interval`, :func:`ratio_interval`. A paired design (the RiSE
+  difference), :func:`group_interval`, :func:`ratio_interval`; both bias-corrected
+  (Efron's BC, :func:`bc_levels`), since a pooled quantile's bootstrap is not centred on the
+  sample's value (measured on the RiSE study's 32 trials: 36-41 % of the resampled pooled
+  IQRs fall below the sample's, not 50 %). A paired design (the RiSE
   study's trial i of both controllers climbs the same surface) is resampled unpaired, which
   only widens the interval where the pairs are correlated.
 
@@ -42,10 +45,11 @@ from gaitjax.stats import (DEFAULT_LEVEL, DEFAULT_RESAMPLES, bootstrap_info, exp
 
 CI_MEAN = "expanded percentile bootstrap of the mean over the trials (Hesterberg 2015)"
 CI_RATE = "Clopper-Pearson exact binomial interval"
-CI_POOLED = ("expanded percentile bootstrap over the trials of the pooled statistic "
-             "(trials resampled with replacement)")
-CI_RATIO = ("percentile bootstrap of the ratio, each group's trials resampled independently, "
-            "percentiles expanded as for a difference of two samples (gaitjax.stats.welch_tail)")
+CI_POOLED = ("bias-corrected expanded percentile bootstrap over the trials of the pooled "
+             "statistic (trials resampled with replacement)")
+CI_RATIO = ("bias-corrected percentile bootstrap of the ratio, each group's trials resampled "
+            "independently, percentiles expanded as for a difference of two samples "
+            "(gaitjax.stats.welch_tail)")
 CI_DIFF = ("expanded percentile bootstrap of the difference of means, each group resampled "
            "independently (gaitjax.stats.compare_maps)")
 
@@ -122,32 +126,54 @@ def _quantile(boot, q):
     return float(np.quantile(boot, q))
 
 
+def bc_levels(boot, observed: float, tail: float) -> tuple[float, float]:
+    """Bias-corrected percentile levels (Efron's BC) of a bootstrap distribution ``boot`` of a
+    statistic whose sample value is ``observed``: with z0 = Phi^-1(#{boot < observed} / B (ties
+    counted half)) and z = Phi^-1(tail), the levels Phi(2 z0 + z) and Phi(2 z0 - z). With a
+    median-unbiased bootstrap (z0 = 0) they are (tail, 1 - tail). A pooled quantile's bootstrap
+    is not: resampling trials with replacement makes the pooled histogram lumpier, and its
+    quartile range larger, than the sample's."""
+    from scipy import special
+
+    boot = boot[np.isfinite(boot)]
+    if boot.size == 0 or not (np.isfinite(observed) and np.isfinite(tail)):
+        return math.nan, math.nan
+    frac = (np.sum(boot < observed) + 0.5 * np.sum(boot == observed)) / boot.size
+    frac = min(max(frac, 0.5 / boot.size), 1 - 0.5 / boot.size)
+    z0 = float(special.ndtri(frac))
+    z = float(special.ndtri(tail))
+    return float(special.ndtr(2 * z0 + z)), float(special.ndtr(2 * z0 - z))
+
+
 def group_interval(stat, n: int, *, resamples: int = DEFAULT_RESAMPLES, seed=0,
-                   level: float = DEFAULT_LEVEL, chunk: int = 256) -> dict:
+                   level: float = DEFAULT_LEVEL, chunk: int = 256, bias_correct: bool = True) -> dict:
     """A statistic pooled over one group's ``n`` trials with its bootstrap interval.
 
     ``stat(weights)`` maps trial weights (m, n) (each row a resample's counts, :func:`resample_weights`;
     all ones is the sample itself) to the statistic (m,). Returns ``value`` (the sample's),
     ``lo``, ``hi`` (the expanded percentiles alpha'/2 = :func:`gaitjax.stats.expanded_tail` (n)
-    of the resamples; NaN where n < 2) and ``n``."""
+    of the resamples, bias-corrected by :func:`bc_levels` unless not ``bias_correct``; NaN
+    where n < 2) and ``n``."""
     value = float(np.asarray(stat(np.ones((1, n))))[0])
     if n < 2:
         return {"value": value, "lo": math.nan, "hi": math.nan, "n": n}
     rng = np.random.default_rng(seed)
     boot = _chunked(stat, resample_weights(rng, n, resamples), chunk)
     tail = float(expanded_tail(n, level))
-    return {"value": value, "lo": _quantile(boot, tail), "hi": _quantile(boot, 1 - tail), "n": n}
+    q_lo, q_hi = bc_levels(boot, value, tail) if bias_correct else (tail, 1 - tail)
+    return {"value": value, "lo": _quantile(boot, q_lo), "hi": _quantile(boot, q_hi), "n": n}
 
 
 def ratio_interval(stat_a, n_a: int, stat_b, n_b: int, *, resamples: int = DEFAULT_RESAMPLES,
-                   seed=0, level: float = DEFAULT_LEVEL, chunk: int = 256) -> dict:
+                   seed=0, level: float = DEFAULT_LEVEL, chunk: int = 256,
+                   bias_correct: bool = True) -> dict:
     """The ratio stat_b / stat_a of two groups' pooled statistics with its bootstrap interval:
     each group's trials are resampled independently (:func:`resample_weights`), the ratio taken
     resample by resample, and the interval is the percentiles of that ratio at
     alpha'/2 = :func:`gaitjax.stats.welch_tail` (n_a, n_b, s_a, s_b), s the bootstrap spread of
     each side's log statistic made a sample standard deviation (s^2 = n^2 / (n - 1) times its
-    bootstrap variance), so that the expansion is the one a difference of two means gets.
-    Returns ``value``, ``lo``, ``hi``, ``a``, ``b`` (the two statistics), ``n_a``, ``n_b``."""
+    bootstrap variance), so that the expansion is the one a difference of two means gets, and
+    bias-corrected by :func:`bc_levels` unless not ``bias_correct``. Returns ``value``, ``lo``, ``hi``, ``a``, ``b`` (the two statistics), ``n_a``, ``n_b``."""
     a = float(np.asarray(stat_a(np.ones((1, n_a))))[0])
     b = float(np.asarray(stat_b(np.ones((1, n_b))))[0])
     value = b / a if a != 0 else math.nan
@@ -167,7 +193,8 @@ def ratio_interval(stat_a, n_a: int, stat_b, n_b: int, *, resamples: int = DEFAU
     s_b = math.sqrt(n_b * n_b / (n_b - 1) * vb)
     tail = float(welch_tail(n_a, n_b, s_a, s_b, level))
     ratio = np.exp(lb[good] - la[good])
-    out["lo"], out["hi"] = _quantile(ratio, tail), _quantile(ratio, 1 - tail)
+    q_lo, q_hi = bc_levels(ratio, value, tail) if bias_correct else (tail, 1 - tail)
+    out["lo"], out["hi"] = _quantile(ratio, q_lo), _quantile(ratio, q_hi)
     return out
 
 
@@ -262,5 +289,5 @@ def write_scalars(g, quantities: dict, level: float = DEFAULT_LEVEL) -> None:
 
 
 __all__ = ["CI_DIFF", "CI_MEAN", "CI_POOLED", "CI_RATE", "CI_RATIO", "binomial_interval", "fmt",
-           "fmt_ci", "fmt_rate", "group_interval", "info", "mean_interval", "permutation_p",
+           "fmt_ci", "fmt_rate", "group_interval", "bc_levels", "info", "mean_interval", "permutation_p",
            "ratio_interval", "resample_weights", "write_scalars", "write_table"]

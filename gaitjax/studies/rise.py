@@ -441,6 +441,21 @@ def write_h5(path: str, results) -> None:
                 for k in ("n_tears", "grip_time", "rho"):
                     dims, attrs = trial_attrs[k]
                     netcdf.variable(t, k, r["extras"][k], dims, **attrs)
+                # each trial's own accumulators: the pooled profile of any set of trials (and the
+                # bootstrap over trials of the intervals) can be recomputed from them
+                if all(k in r["extras"] for k in ("hist", "n", "lo", "hi")):
+                    tp = netcdf.scale(t, "phase", 0.5 * (edges[:-1] + edges[1:]), **phase_attrs)
+                    tf = netcdf.scale(t, "force", 0.5 * (f_edges[:-1] + f_edges[1:]), units="N",
+                                      long_name=f"traction, centre of a histogram bin of {FORCE_BIN:g} N")
+                    netcdf.variable(t, "hist", np.asarray(r["extras"]["hist"], np.float32), (tt, tl, tp, tf),
+                                    compression="gzip", units="1",
+                                    description="each trial's histogram of traction per leg and leg-phase bin "
+                                    "over the metrics window: a number of control ticks")
+                    for k, units, doc in (("n", "1", "control ticks per leg and leg-phase bin"),
+                                          ("lo", "N", "least traction per leg and leg-phase bin (inf: none)"),
+                                          ("hi", "N", "greatest traction per leg and leg-phase bin (-inf: none)")):
+                        netcdf.variable(t, f"profile_{k}", np.asarray(r["extras"][k], np.float64), (tt, tl, tp),
+                                        units=units, description=doc + ", each trial's")
                 q = h.create_group("params")
                 tq = trial_scale(q, n)
                 for k, v in r["params"].items():
