@@ -161,7 +161,7 @@ def table_one(*, replicates: int = REPLICATES, seed: int = 0, after=None, resamp
     reps = np.tile(np.arange(replicates, dtype=np.int64), len(order))
     t0 = time.perf_counter()
     done = bev.evaluate(bev.rows(flat, replicate_keys(seed, cells, reps)))
-    log(f"Table I: {len(order)} gaits x {replicates} rollouts of {duration:g} s in "
+    log(f"Table I: {len(order)} gait{'s' if len(order) != 1 else ''} x {replicates} rollouts of {duration:g} s in "
         f"{time.perf_counter() - t0:.1f} s")
     out = {}
     for gi, g in enumerate(GAITS):
