@@ -629,8 +629,25 @@ def report(results) -> str:
                               row.get("iqr_ratio_feedback_over_feedforward_hi"))
                      + (f", permutation p = {fmt(row.get('iqr_ratio_feedback_over_feedforward_p'))}"
                         if row.get("iqr_ratio_feedback_over_feedforward_p") is not None else "")
-                     + f" ({'narrower' if row['iqr_narrower_with_feedback'] else 'not narrower'} with feedback)")
+                     + f" ({_verdict(row, level)})")
     return "\n".join(lines)
+
+
+def _verdict(row, level: float) -> str:
+    """What the IQR ratio says: narrower or wider with feedback where its interval excludes 1
+    and the permutation test rejects at 1 - level, else not distinguishable."""
+    lo = row.get("iqr_ratio_feedback_over_feedforward_lo")
+    hi = row.get("iqr_ratio_feedback_over_feedforward_hi")
+    p = row.get("iqr_ratio_feedback_over_feedforward_p")
+    point = "narrower" if row["iqr_narrower_with_feedback"] else "not narrower"
+    if lo is None or p is None or not np.isfinite([lo, hi, p]).all():
+        return f"{point} with feedback, untested"
+    alpha = 1.0 - level
+    if hi < 1.0 and p < alpha:
+        return "narrower with feedback"
+    if lo > 1.0 and p < alpha:
+        return "wider with feedback"
+    return f"not distinguishable at the {100 * level:g} % level; point value {point} with feedback"
 
 
 def main(argv=None, prog: str = "gaitjax study rise") -> int:
