@@ -227,11 +227,13 @@ def summarize(results, duty: float, *, resamples: int = 2000, seed: int = 0,
     exact Clopper-Pearson interval of the fall rate; a pooled spread (stance IQR and Tukey range
     of the pooled histogram, :func:`weighted_spreads`) resamples the trials with replacement and
     recomputes the pooled histogram, with the expanded percentiles of
-    :func:`gaitjax.stats.expanded_tail`.
+    :func:`gaitjax.stats.expanded_tail`, bias-corrected
+    (:func:`~gaitjax.studies.intervals.bc_levels`).
 
     Comparison, feedback against feedforward (``row["comparison"]``): the ratio of the pooled
-    spreads, feedback / feedforward, its interval the percentiles of the ratio with each
-    controller's trials resampled independently (:func:`~gaitjax.studies.intervals.ratio_interval`;
+    spreads, feedback / feedforward, its interval the (bias-corrected, expanded) percentiles of
+    the ratio with each controller's trials resampled independently and the ratio taken
+    resample by resample (:func:`~gaitjax.studies.intervals.ratio_interval`;
     the pairing of trial i's surfaces is not used, which can only widen it) and its p-value a
     permutation test of the pooled trials' labels
     (:func:`~gaitjax.studies.intervals.permutation_p`); each per-trial mean's difference,
