@@ -625,7 +625,7 @@ def report(results) -> str:
                              f"{q['n_feedforward']}, {q['n_feedback']}"])
             lines.append(table(rows, headers=["feedback vs feedforward", f"value [{pct} CI]", "p", "q",
                                               "trials (ff, fb)"]))
-        lines.append(f"  IQR feedback / feedforward = "
+        lines.append("  IQR feedback / feedforward = "
                      + fmt_ci(row["iqr_ratio_feedback_over_feedforward"],
                               row.get("iqr_ratio_feedback_over_feedforward_lo"),
                               row.get("iqr_ratio_feedback_over_feedforward_hi"))
