@@ -80,13 +80,16 @@ def main() -> None:
             g = gm.get(sym)
             if g is None:
                 continue
-            reached = [run["mean"] <= g["hi"] for run in v["runs"]]
+            # a run without a finite best (every sample failed) is not re-evaluated: it misses
+            reached = [bool(np.isfinite(run["mean"]) and run["mean"] <= g["hi"]) for run in v["runs"]]
             roll = [run["rollouts"] for run in v["runs"]]
             means = np.array([run["mean"] for run in v["runs"]])
+            fin = means[np.isfinite(means)]
+            spread = (f"median {np.median(fin):.4g}, range {fin.min():.4g}-{fin.max():.4g}"
+                      if fin.size else "none finite")
             print(f"{path}: n = {v['n']}, {sym}: {sum(reached)} of {len(reached)} runs reach the "
                   f"grid minimum's interval (re-evaluated mean <= {g['hi']:.4g}); re-evaluated "
-                  f"means median {np.median(means):.4g}, range {means.min():.4g}-{means.max():.4g};"
-                  f" rollouts per run {min(roll)}-{max(roll)}")
+                  f"means {spread} ({len(fin)} finite); rollouts per run {min(roll)}-{max(roll)}")
             v["reached"] = int(sum(reached))
     if a.json:
         with open(a.json, "w") as f:
