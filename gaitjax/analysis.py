@@ -75,6 +75,10 @@ def low_cost_regions(path, metric: str = "cot", factor: float = 2.0, x: str | No
     axes = {a.name: a.coords for a in d.axes}
     numeric = [a.name for a in d.axes if not a.is_choice]
     if x is None or y is None:
+        if len(numeric) < 2:
+            have = {0: "none", 1: f"one ({numeric[0]})"}[len(numeric)]
+            raise UserError(f"{d.path}: regions need two numeric axes and the sweep has {have}; "
+                            f"draw it with 'gaitjax plot {d.path}'")
         ranked = sorted(numeric, key=lambda n: -len(axes[n]))
         x, y = x or ranked[0], y or [n for n in ranked if n != (x or ranked[0])][0]
     xi, yi = names.index(x), names.index(y)

@@ -14,7 +14,8 @@ from gaitjax.errors import UserError
 
 
 def run(spec, out: str | os.PathLike | None = None, *, chunk: int | None = None,
-        overwrite: bool = False, progress: bool = True, seed: int | None = None):
+        overwrite: bool = False, progress: bool = True, seed: int | None = None,
+        rechunk: bool = False):
     """Run a sweep spec and return its results as an ``xarray.Dataset`` (loaded into memory,
     the file closed).
 
@@ -25,10 +26,15 @@ def run(spec, out: str | os.PathLike | None = None, *, chunk: int | None = None,
       out: the results file (HDF5/netCDF-4); default ``<spec name>.h5`` in the working
         directory, as ``gaitjax sweep`` writes. An existing file of the same spec is resumed
         (a complete one is only read), one of another spec is refused unless ``overwrite``.
-      chunk: rollouts per batched evaluation (default: chosen from free device memory).
+      chunk: rollouts per batched evaluation (default: chosen from free device memory; a
+        resumed file keeps the chunk it was started with: another is refused unless
+        ``rechunk``, as ``gaitjax sweep --rechunk``).
       overwrite: replace a results file of another spec.
       progress: a progress bar over the chunks (on stderr).
       seed: another seed than the spec's (an independent repeat).
+      rechunk: resume in another chunk size or on another device count than the file was
+        started with (its remaining rollouts then differ from a straight run's in the last
+        bits).
 
     Returns:
       The Dataset ``xarray.open_dataset(out, engine="h5netcdf")`` gives: one variable per
@@ -57,7 +63,8 @@ def run(spec, out: str | os.PathLike | None = None, *, chunk: int | None = None,
     setup()  # quiet JAX logs, persistent compilation cache: as the command does
     from gaitjax.runner import run_sweep
 
-    rep = run_sweep(spec, out, chunk=chunk, overwrite=overwrite, progress=progress)
+    rep = run_sweep(spec, out, chunk=chunk, overwrite=overwrite, progress=progress,
+                    rechunk=rechunk)
     if rep.interrupted:
         raise KeyboardInterrupt(f"{out}: interrupted after {rep.done}/{rep.total} rollouts; "
                                 "run it again to compute the rest")

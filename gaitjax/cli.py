@@ -1,9 +1,10 @@
 """The ``gaitjax`` command.
 
-    gaitjax sweep SPEC.toml [-o OUT.h5] [--chunk N] [--overwrite] [--plot PNG] [-v]
+    gaitjax [--debug] COMMAND ...
+    gaitjax sweep SPEC.toml [-o OUT.h5] [--chunk N] [--rechunk] [--overwrite] [--yes] [--plot PNG] [-v]
                   [--distributed [--coordinator HOST:PORT --num-processes N --process-id I]]
     gaitjax optimize SPEC.toml [-o OUT.h5] [--method cmaes|nelder-mead] [--max-evals N]
-                  [--overwrite] [-v]
+                  [--overwrite] [--yes] [-v]
     gaitjax refine SPEC.toml [--from OPT.h5] [-o OUT.h5] [--steps 20] [--lr 0.02] [--seeds 8]
     gaitjax diagram SPEC.toml --at period=0.33,lag=0.9pi [-o PNG] [--cycles 2] [--torus]
     gaitjax render SPEC.toml --at period=0.33,lag=0.9pi [-o gait.mp4|gait.gif] [--fps 30]
@@ -19,8 +20,13 @@
 SPEC is a spec file's path or the name of a shipped example (``gaitjax examples`` lists them;
 ``gaitjax sweep minitaur_cpu``): a file of that name in the working directory wins.
 
-A user mistake (unknown parameter, bad range, missing file, ...) prints one line
-``gaitjax: error: ...`` on stderr and exits with status 2, without a traceback.
+Every option, output path and input file is checked before anything is compiled
+(:mod:`gaitjax.preflight`). A user mistake (unknown parameter, bad range, missing file, an
+output that is a spec, a wrong format, a sweep above the size limit without --yes, ...) prints
+one line ``gaitjax: error: ...`` on stderr and exits with status 2, without a traceback. An
+unexpected error (a bug) prints one line ``gaitjax: internal error ...`` naming where it
+happened and the file the full traceback was written to, and exits with status 1;
+``gaitjax --debug ...`` shows the traceback instead.
 """
 
 from __future__ import annotations
@@ -33,10 +39,34 @@ import os
 import sys
 from pathlib import Path
 
-from gaitjax.errors import EXIT_USER_ERROR, OneLineParser, UserError
+from gaitjax.errors import (EXIT_INTERNAL_ERROR, EXIT_USER_ERROR, OneLineParser, UserError,
+                            fraction, nonnegative_int, one_line, open_fraction, positive_float,
+                            positive_int)
+from gaitjax.preflight import MAX_FILE_BYTES, MAX_ROLLOUTS
 from gaitjax.runtime import enable_compile_cache, quiet_jax_logs
 
 EXIT_INTERRUPTED = 130
+MAX_ROLLOUTS_TEXT = f"10^{round(math.log10(MAX_ROLLOUTS))}"
+MAX_FILE_TEXT = f"{MAX_FILE_BYTES / 1024 ** 3:g} GiB"
+#: where diagram and render --help say why their numbers may differ from the sweep's
+_RECORD_DOC = ("Records one rollout of the gait at --at. A point of the spec's grid is recorded "
+               "with that sweep cell's rollout key (same initial velocity and noise), yet its "
+               "numbers (CoT, speed) may differ from the sweep's in the last digits, more where "
+               "the gait is near a slip or fall: the recording is one rollout compiled alone, "
+               "while the sweep evaluated the cell inside a batched chunk of another shape, and "
+               "XLA rounds differently compiled programs differently (float32), which the "
+               "contact dynamics amplify. Only a sweep's own chunks reproduce its numbers to the "
+               "bit.")
+
+
+def _pixels(text: str) -> int:
+    """An ``argparse`` type: an image size in pixels, at least 16."""
+    import argparse
+
+    v = positive_int(text)
+    if v < 16:
+        raise argparse.ArgumentTypeError(f"must be at least 16 pixels, got {text!r}")
+    return v
 #: the status of a command whose output pipe was closed early (``gaitjax params | head -1``),
 #: as a process killed by SIGPIPE has in a shell
 EXIT_BROKEN_PIPE = 141
@@ -78,31 +108,66 @@ def _stage(desc: str, show: bool):
         bar.close()
 
 
+def _lead_process() -> bool:
+    """Whether this is process 0 (the one that writes files) of a multi-process run."""
+    import jax
+
+    return jax.process_index() == 0
+
+
 def cmd_sweep(a) -> int:
-    if a.distributed or a.coordinator or a.num_processes is not None or a.process_id is not None:
+    from gaitjax import preflight
+
+    distributed = (a.distributed or a.coordinator or a.num_processes is not None
+                   or a.process_id is not None)
+    if distributed:
         # before anything touches a JAX backend
         from gaitjax.sweep.shard import init_distributed
 
         init_distributed(a.coordinator, a.num_processes, a.process_id)
+    lead = _lead_process() if distributed else True
     spec = _load(a.spec)
     if spec.is_optimization:
         raise UserError(f"{a.spec}: has [[free]] parameters: run it with 'gaitjax optimize'")
     if a.seed is not None:
         spec = spec.with_seed(a.seed)
     out = a.output or f"{spec.name}.h5"
+    # every check before the first compile (and before anything is created)
+    preflight.metric_name(a.metric, spec.robot)
+    if lead:  # process 0 writes the files: their paths need only make sense there
+        from gaitjax.registry import metrics_for
+        from gaitjax.store.sweep import check_existing, check_space
+
+        preflight.results_output(out, spec=spec)
+        if a.plot:
+            preflight.plot_file(a.plot, "heat map", spec=spec, option="--plot",
+                                others=[("-o", out)], inputs=[out] if os.path.exists(out) else [])
+        metrics = metrics_for(spec.robot)
+        resumed = check_existing(out, spec, [m.name for m in metrics], a.overwrite)
+        size = preflight.sweep_size(spec, out, overwrite=a.overwrite)
+        size.require_yes(a.spec, a.yes)
+        if resumed is None:
+            check_space(out, spec, metrics)
     quiet_jax_logs()
     enable_compile_cache()
-    import jax
-
+    from gaitjax.runner import check_resume, run_sweep
     from gaitjax.sweep.memory import fmt_bytes
-    from gaitjax.runner import run_sweep
+    from gaitjax.sweep.shard import placement
 
-    lead = jax.process_index() == 0
+    place = placement()
+    if not place.multi_process:
+        check_resume(spec, out, chunk=a.chunk, n_devices=place.n, rechunk=a.rechunk,
+                     overwrite=a.overwrite)
     say = (lambda msg: print(msg, file=sys.stderr, flush=True)) if lead else (lambda msg: None)
     say(f"gaitjax: {spec.name}: {spec.robot} / {spec.gait}, {spec.describe_size()} of "
         f"{spec.duration:g} s -> {out}")
+    if lead:
+        size = preflight.sweep_size(spec, out, devices=place.describe(), overwrite=a.overwrite)
+        if size.left:
+            for line in size.lines()[1:]:
+                say(f"gaitjax: {line}")
     rep = run_sweep(spec, out, chunk=a.chunk, overwrite=a.overwrite,
-                    progress=not (a.quiet or a.verbose), verbose=a.verbose)
+                    progress=not (a.quiet or a.verbose), verbose=a.verbose, rechunk=a.rechunk)
     if rep.computed == 0 and rep.done_before == rep.total:
         say(f"gaitjax: {out} is already complete ({rep.total} rollouts); nothing to do")
     else:
@@ -130,6 +195,8 @@ def cmd_sweep(a) -> int:
 
 
 def cmd_optimize(a) -> int:
+    from gaitjax import preflight
+
     spec = _load(a.spec)
     if not spec.is_optimization:
         raise UserError(f"{a.spec}: has no [[free]] parameters to optimise (see 'gaitjax params "
@@ -144,15 +211,33 @@ def cmd_optimize(a) -> int:
     if changes:
         spec = spec.with_optimize(**changes)
     out = a.output or f"{spec.name}.h5"
-    quiet_jax_logs()
-    enable_compile_cache()
+    # every check before the first compile (and before anything is created)
+    preflight.metric_name(spec.optimize.metric, spec.robot, option="[optimize] metric")
+    preflight.results_output(out, spec=spec, inputs=[a.heatmap] if a.heatmap else [])
+    if a.heatmap and not a.plot:
+        raise UserError("--heatmap draws a sweep under the samples of --plot PNG: give --plot too")
+    if a.plot:
+        preflight.plot_file(a.plot, "samples plot", spec=spec, option="--plot",
+                            others=[("-o", out)], inputs=[a.heatmap] if a.heatmap else [])
+    if a.heatmap:
+        preflight.heatmap_file(a.heatmap, metric=spec.optimize.metric, free=spec.free_names)
     from gaitjax.optimize import outer_points, run_optimize
+    from gaitjax.optimize.run import _capacity
+    from gaitjax.store.optimization import check_existing
 
     o = spec.optimize
     npts = len(outer_points(spec))
+    cap = _capacity(spec, len(spec.free))[0]
+    resumed = check_existing(out, spec, cap, a.overwrite)
+    size = preflight.optimize_size(spec, npts, cap, new_file=not resumed)
+    size.require_yes(a.spec, a.yes)
+    quiet_jax_logs()
+    enable_compile_cache()
     print(f"gaitjax: {spec.name}: {spec.robot} / {spec.gait}, {o.method} over "
           f"{', '.join(spec.free_names)} minimising {o.metric}, {npts} optimisation(s) of at most "
           f"{o.max_evals} rollouts of {spec.duration:g} s -> {out}", file=sys.stderr, flush=True)
+    if not resumed:
+        print(f"gaitjax: {size.lines()[1]}", file=sys.stderr, flush=True)
     rep = run_optimize(spec, out, overwrite=a.overwrite, progress=not (a.quiet or a.verbose),
                        verbose=a.verbose)
     if rep.already_complete:
@@ -176,16 +261,23 @@ def cmd_optimize(a) -> int:
 
 
 def cmd_refine(a) -> int:
+    from gaitjax import preflight
+
     spec = _load(a.spec)
     if not spec.is_optimization:
         raise UserError(f"{a.spec}: has no [[free]] parameters to refine")
-    if a.start and not Path(a.start).is_file():
-        raise UserError(f"{a.start}: no such file")
+    if a.start:
+        preflight.optimization_file(a.start, "optimisation file (--from)")
     out = a.output or f"{spec.name}_refined.h5"
+    preflight.results_output(out, spec=spec, inputs=[a.start] if a.start else [])
+    if os.path.exists(out) and preflight.results_kind(out) != "refine":
+        raise UserError(f"{out}: exists and is not a refinement file (gaitjax refine replaces only "
+                        "its own files); choose another -o")
+    from gaitjax.refine import run_refine, start_points, summary_lines
+
+    start_points(spec, a.start)  # the --from file fits the spec: checked before the compile
     quiet_jax_logs()
     enable_compile_cache()
-    from gaitjax.refine import run_refine, summary_lines
-
     print(f"gaitjax: refining {', '.join(spec.free_names)} of {spec.name} by {a.optimizer} on the mean "
           f"{spec.optimize.metric} of {a.seeds} seeds, {a.steps} steps from "
           f"{a.start or 'the spec init'} -> {out}", file=sys.stderr, flush=True)
@@ -197,58 +289,97 @@ def cmd_refine(a) -> int:
     return 0
 
 
+def _point(a, spec):
+    """The --at point's parameters (checked before any compile), and a note on where it lies."""
+    from gaitjax.viz import grid_cell, parse_at, point_params
+
+    at = parse_at(a.at)
+    vals = point_params(spec, at)
+    cell = grid_cell(spec, vals)
+    where = (f"the rollout key of the sweep's cell {cell}" if cell is not None
+             else "off the spec's grid: the rollout key of cell 0")
+    return at, vals, where
+
+
+def _gait_note(rec, where: str) -> str:
+    from gaitjax.viz import SAME_GAIT_NOTE
+
+    m = rec.metrics
+    return (f"gaitjax: CoT {float(m['cot']):.4g}, speed {float(m['speed']):.3g} m/s"
+            f"{', fell' if int(m['fell']) else ''} ({where}); note: {SAME_GAIT_NOTE}")
+
+
 def cmd_diagram(a) -> int:
-    from gaitjax.viz import diagram_figure, parse_at, record, require_clock_gait, torus_figure
+    from gaitjax import preflight
+    from gaitjax.viz import diagram_figure, record, require_clock_gait, torus_figure
 
     spec = _load(a.spec)
-    at = parse_at(a.at)
     if a.torus:
         require_clock_gait(spec.gait)  # before any compile
     out = a.output or f"{spec.name}_{'torus' if a.torus else 'footfalls'}.png"
+    preflight.plot_file(out, "diagram", spec=spec)
+    at, vals, where = _point(a, spec)
     quiet_jax_logs()
     with _stage(f"gaitjax: recording {spec.duration:g} s of {spec.name} (compile and run)",
                 not a.quiet):
-        rec = record(spec, at)
+        rec = record(spec, at, values=vals)
     from gaitjax.plot import save_png
 
     fig = torus_figure(rec, cycles=a.cycles) if a.torus else diagram_figure(rec, cycles=a.cycles)
     print(save_png(fig, out))
+    if not a.quiet:
+        print(_gait_note(rec, where), file=sys.stderr)
     return 0
 
 
+def _default_video(name: str) -> str:
+    """``NAME.mp4`` where the video extra is installed, else ``NAME.gif``."""
+    import importlib.util
+
+    have = all(importlib.util.find_spec(m) is not None for m in ("imageio", "imageio_ffmpeg"))
+    return f"{name}.mp4" if have else f"{name}.gif"
+
+
 def cmd_render(a) -> int:
-    from gaitjax.viz import parse_at, record, render_frames, write_video
+    from gaitjax import preflight
+    from gaitjax.viz import record, render_frames, write_video
 
     spec = _load(a.spec)
-    at = parse_at(a.at)
-    out = a.output or f"{spec.name}.mp4"
-    if a.fps <= 0 or a.width < 16 or a.height < 16:
-        raise UserError("--fps must be > 0 and --width/--height at least 16")
+    out = a.output or _default_video(spec.name)
+    preflight.video_file(out, spec=spec)
+    at, vals, where = _point(a, spec)
+    preflight.offscreen_gl()  # no OpenGL context: said now, not after the rollout
     quiet_jax_logs()
     with _stage(f"gaitjax: recording {spec.duration:g} s of {spec.name} (compile and run)",
                 not a.quiet):
-        rec = record(spec, at)
+        rec = record(spec, at, values=vals)
     frames, fps = render_frames(rec, fps=a.fps, width=a.width, height=a.height,
                                 distance=a.distance, progress=not a.quiet)
     print(write_video(frames, fps, out))
     m = rec.metrics
     print(f"gaitjax: {len(frames)} frames at {fps:.3g} fps; speed {float(m['speed']):.3g} m/s, "
           f"CoT {float(m['cot']):.4g}{', fell' if int(m['fell']) else ''}", file=sys.stderr)
+    if not a.quiet:
+        print(_gait_note(rec, where), file=sys.stderr)
     return 0
 
 
 def cmd_plot(a) -> int:
+    from gaitjax import preflight
     from gaitjax.plot import plot_heatmaps
 
-    if not Path(a.results).is_file():
-        raise UserError(f"{a.results}: no such file")
-    from gaitjax.store.optimization import is_optimization_file
-
-    if is_optimization_file(a.results):
+    preflight.input_file(a.results, "results file")
+    if preflight.results_kind(a.results) == "optimize":
         from gaitjax.optimize.report import compare_with_grid
         from gaitjax.plot import plot_samples
+        from gaitjax.store.optimization import load_optimization
 
+        d = load_optimization(a.results)
         png = a.output or str(Path(a.results).with_suffix("")) + "_samples.png"
+        preflight.plot_file(png, "samples plot",
+                            inputs=[a.results] + ([a.heatmap] if a.heatmap else []))
+        if a.heatmap:
+            preflight.heatmap_file(a.heatmap, metric=d.metric, free=d.free)
         print(plot_samples(a.results, png, heatmap=a.heatmap, x=a.x, y=a.y))
         if a.heatmap:
             for line in compare_with_grid(a.results, a.heatmap):
@@ -256,7 +387,9 @@ def cmd_plot(a) -> int:
         return 0
     if a.heatmap:
         raise UserError(f"{a.results}: --heatmap applies to an optimisation file only")
+    preflight.sweep_file(a.results, "plot", metric=a.metric, stat=a.stat, axes=True)
     png = a.output or str(Path(a.results).with_suffix("")) + f"_{a.metric}.png"
+    preflight.plot_file(png, "heat map", inputs=[a.results])
     png = plot_heatmaps(a.results, png, metric=a.metric, x=a.x, y=a.y,
                         log={"auto": None, "on": True, "off": False}[a.log], stat=a.stat,
                         min_survival=a.min_survival)
@@ -265,14 +398,13 @@ def cmd_plot(a) -> int:
 
 
 def cmd_info(a) -> int:
+    from gaitjax import preflight
     from gaitjax.store.sweep import read_results
 
-    if not Path(a.results).is_file():
-        raise UserError(f"{a.results}: no such file")
+    preflight.input_file(a.results, "results file")
     from gaitjax.optimize.report import info_lines
-    from gaitjax.store.optimization import is_optimization_file
 
-    if is_optimization_file(a.results):
+    if preflight.results_kind(a.results) == "optimize":
         print("\n".join(info_lines(a.results)))
         return 0
     axes, metrics, attrs = read_results(a.results)
@@ -292,6 +424,11 @@ def cmd_info(a) -> int:
         print(f"  progress: {int((done == 1).sum())}/{done.size} done, complete={int(attrs.get('complete', 0))}")
     elif n is not None:
         print(f"  complete={int(attrs.get('complete', 0))}")
+    run = {k: attrs[k] for k in ("chunk", "chunk_per_device", "n_devices", "device_kind")
+           if k in attrs}
+    if run:
+        print(f"  computed in chunks of {run.get('chunk')} ({run.get('chunk_per_device')}/device x "
+              f"{run.get('n_devices')} {run.get('device_kind')}): a resume keeps that shape")
     v = attrs.get("versions")
     if isinstance(v, str):
         v = json.loads(v)
@@ -301,10 +438,10 @@ def cmd_info(a) -> int:
 
 
 def cmd_regions(a) -> int:
+    from gaitjax import preflight
     from gaitjax.analysis import low_cost_regions
 
-    if not Path(a.results).is_file():
-        raise UserError(f"{a.results}: no such file")
+    preflight.sweep_file(a.results, "regions", metric=a.metric, stat=a.stat, min_axes=2)
     regions = low_cost_regions(a.results, metric=a.metric, factor=a.factor, min_size=a.min_size,
                                stat=a.stat, min_survival=a.min_survival)
     from gaitjax.tables import regions_table
@@ -314,17 +451,18 @@ def cmd_regions(a) -> int:
 
 
 def cmd_compare(a) -> int:
+    from gaitjax import preflight
     from gaitjax.compare import compare_figure, compare_files
     from gaitjax.plot import save_png
 
     for path in (a.a, a.b):
-        if not Path(path).is_file():
-            raise UserError(f"{path}: no such file")
+        preflight.sweep_file(path, "compare", metric=a.metric, replicated=True, axes=True)
+    png = a.output or (str(Path(a.b).with_suffix("")) + f"_vs_{Path(a.a).stem}_{a.metric}.png")
+    preflight.plot_file(png, "comparison plot", inputs=[a.a, a.b])
     c = compare_files(a.a, a.b, metric=a.metric, stat=a.stat, level=a.level,
                       resamples=a.resamples, seed=a.seed, fdr=not a.no_fdr)
     for line in c.lines():
         print(line)
-    png = a.output or (str(Path(a.b).with_suffix("")) + f"_vs_{Path(a.a).stem}_{a.metric}.png")
     print(save_png(compare_figure(c, x=a.x, y=a.y), png))
     return 0
 
@@ -338,6 +476,8 @@ def cmd_study(a) -> int:
 
 
 def cmd_check(a) -> int:
+    from gaitjax import preflight
+
     spec = _load(a.spec)
     what = "outer grid" if spec.is_optimization else "grid"
     size = (f"{what} {' x '.join(map(str, spec.shape)) or '1'} = {spec.size} optimisations"
@@ -355,11 +495,24 @@ def cmd_check(a) -> int:
     for rz in spec.randomize:
         print(f"  randomized per rollout: {rz.describe()}")
     if spec.is_optimization:
+        from gaitjax.optimize import outer_points
+        from gaitjax.optimize.run import _capacity
+
         o = spec.optimize
         print(f"  optimisation: {o.method} minimising {o.metric}, at most {o.max_evals} {'samples' if spec.replicated else 'rollouts'} per"
               f" grid point (so {o.max_evals * spec.size} in all)")
         for fr in spec.free:
             print(f"  free {fr.param}: [{fr.low:g}, {fr.high:g}], start {fr.init:g}")
+        work = preflight.optimize_size(spec, len(outer_points(spec)),
+                                       _capacity(spec, len(spec.free))[0])
+    else:
+        work = preflight.sweep_size(spec)
+    for line in work.lines():
+        print(f"  {line}")
+    warning = work.warning()
+    if warning:
+        print(f"  {warning}")
+        print(f"gaitjax: {a.spec}: {warning}", file=sys.stderr)
     return 0
 
 
@@ -395,7 +548,7 @@ def _stat_args(s) -> None:
                    help="replicated files: the statistic of each cell over its surviving "
                         "replicates (default mean), its survival, or ci (the width of the "
                         "interval of the mean)")
-    s.add_argument("--min-survival", type=float, default=0.5, metavar="FRACTION",
+    s.add_argument("--min-survival", type=fraction, default=0.5, metavar="FRACTION",
                    help="replicated files: cells surviving less are hatched and never a "
                         "panel's best (default 0.5)")
 
@@ -482,17 +635,28 @@ def build_parser() -> argparse.ArgumentParser:
     p = OneLineParser(prog="gaitjax", description="Batched MJX parameter sweeps of legged-robot gaits.",
                       epilog="SPEC: a spec file, or a shipped example's name (gaitjax examples).")
     p.add_argument("--version", action="version", version=f"gaitjax {_version()}")
+    p.add_argument("--debug", action="store_true",
+                   help="show the full traceback of an unexpected error (a bug) instead of "
+                        "writing it to a file")
     sub = p.add_subparsers(dest="cmd", required=True, parser_class=OneLineParser)
 
     s = sub.add_parser("sweep", help="evaluate a sweep spec's grid and write an HDF5 file")
     s.add_argument("spec", help="sweep spec (TOML)")
     s.add_argument("-o", "--output", help="results file (default: <spec name>.h5)")
-    s.add_argument("--chunk", type=int,
+    s.add_argument("--chunk", type=positive_int,
                    help="rollouts per batched evaluation, a multiple of the device count (default:"
-                        " as stored in OUT, else chosen from free device memory)")
+                        " chosen from free device memory; a resume keeps the chunk OUT was started"
+                        " with)")
+    s.add_argument("--rechunk", action="store_true",
+                   help="resume OUT in another chunk size (--chunk) or on another device count than"
+                        " it was started with; its remaining rollouts then differ from a straight"
+                        " run's in the last bits (refused without this flag)")
     s.add_argument("--overwrite", action="store_true",
                    help="replace a results file of another spec (or a damaged one)")
-    s.add_argument("--plot", metavar="PNG", help="also write a heat map of --metric")
+    s.add_argument("--yes", action="store_true",
+                   help=f"run a sweep above the size limit ({MAX_ROLLOUTS_TEXT} rollouts or a "
+                        f"{MAX_FILE_TEXT} file), which is refused without it")
+    s.add_argument("--plot", metavar="PNG", help="also write a heat map of --metric (.png)")
     s.add_argument("--metric", default="cot", help="metric for --plot (default cot)")
     s.add_argument("--seed", type=int, help="override the spec's seed (an independent repeat with "
                    "other rollout noise)")
@@ -510,10 +674,13 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("spec", help="optimisation spec (TOML with [[free]] and [optimize])")
     s.add_argument("-o", "--output", help="results file (default: <spec name>.h5)")
     s.add_argument("--method", choices=("cmaes", "nelder-mead"), help="override [optimize] method")
-    s.add_argument("--max-evals", type=int, help="override [optimize] max_evals")
+    s.add_argument("--max-evals", type=positive_int, help="override [optimize] max_evals")
     s.add_argument("--seed", type=int, help="override the spec's seed (an independent repeat: "
                    "other rollout noise and other CMA-ES samples)")
     s.add_argument("--overwrite", action="store_true", help="replace a results file of another spec")
+    s.add_argument("--yes", action="store_true",
+                   help=f"run an optimisation above the size limit ({MAX_ROLLOUTS_TEXT} rollouts or "
+                        f"a {MAX_FILE_TEXT} file), which is refused without it")
     s.add_argument("--plot", metavar="PNG", help="also plot the samples (over --heatmap if given)")
     s.add_argument("--heatmap", metavar="GRID.h5", help="a sweep of the same axes to plot under the samples")
     s.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
@@ -524,33 +691,40 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("spec", help="optimisation spec (its [[free]] box and [optimize] metric)")
     s.add_argument("--from", dest="start", metavar="OPT.h5", help="start at each point's best of this optimisation")
     s.add_argument("-o", "--output", help="results file (default: <spec name>_refined.h5)")
-    s.add_argument("--steps", type=int, default=20)
-    s.add_argument("--lr", type=float, default=0.02, help="learning rate in box-normalised units")
-    s.add_argument("--seeds", type=int, default=8, help="rollouts averaged per cost and gradient")
+    s.add_argument("--steps", type=nonnegative_int, default=20, help="gradient steps (0: only "
+                   "the start's cost and gradient)")
+    s.add_argument("--lr", type=positive_float, default=0.02,
+                   help="learning rate in box-normalised units")
+    s.add_argument("--seeds", type=positive_int, default=8,
+                   help="rollouts averaged per cost and gradient")
     s.add_argument("--optimizer", choices=("adam", "sgd"), default="adam")
     s.add_argument("-v", "--verbose", action="store_true", help="one line per step")
     s.set_defaults(func=cmd_refine)
 
     s = sub.add_parser("diagram", help="footfall diagram (or --torus phase portrait) of one gait of a"
-                                       " spec (a recorded rollout)")
+                                       " spec (a recorded rollout)", description=_RECORD_DOC)
     s.add_argument("spec")
     s.add_argument("--at", help="the point: NAME=VALUE,... (e.g. period=0.33,lag=0.9pi)")
     s.add_argument("-o", "--output", help="PNG (default: <spec name>_footfalls.png, or _torus.png)")
-    s.add_argument("--cycles", type=float, default=2.0, help="gait cycles shown (the last ones)")
+    s.add_argument("--cycles", type=positive_float, default=2.0,
+                   help="gait cycles shown (the last ones)")
     s.add_argument("--torus", action="store_true",
                    help="the phase portrait on the torus instead (clock gaits: the clock s and the"
                         " leg angles theta, as in the RHex seed's Figs. 2-3)")
     s.add_argument("-q", "--quiet", action="store_true", help="no progress line")
     s.set_defaults(func=cmd_diagram)
 
-    s = sub.add_parser("render", help="video of one gait of a spec (MuJoCo offscreen renderer)")
+    s = sub.add_parser("render", help="video of one gait of a spec (MuJoCo offscreen renderer)",
+                       description=_RECORD_DOC)
     s.add_argument("spec")
     s.add_argument("--at", help="the point: NAME=VALUE,... (e.g. period=0.33,lag=0.9pi)")
-    s.add_argument("-o", "--output", help="video: .mp4 (needs gaitjax[video]) or .gif")
-    s.add_argument("--fps", type=float, default=30.0)
-    s.add_argument("--width", type=int, default=640)
-    s.add_argument("--height", type=int, default=480)
-    s.add_argument("--distance", type=float, default=1.4, help="camera distance from the base (m)")
+    s.add_argument("-o", "--output", help="video: .mp4 (needs gaitjax[video]) or .gif (default: "
+                   "<spec name>.mp4 where gaitjax[video] is installed, else .gif)")
+    s.add_argument("--fps", type=positive_float, default=30.0)
+    s.add_argument("--width", type=_pixels, default=640)
+    s.add_argument("--height", type=_pixels, default=480)
+    s.add_argument("--distance", type=positive_float, default=1.4,
+                   help="camera distance from the base (m)")
     s.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
     s.set_defaults(func=cmd_render)
 
@@ -573,8 +747,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--metric", default="cot")
     s.add_argument("--stat", choices=("mean", "median"), default="mean",
                    help="the statistic compared (over surviving replicates)")
-    s.add_argument("--level", type=float, default=0.95, help="confidence level (default 0.95)")
-    s.add_argument("--resamples", type=int, default=2000,
+    s.add_argument("--level", type=open_fraction, default=0.95,
+                   help="confidence level (default 0.95)")
+    s.add_argument("--resamples", type=positive_int, default=2000,
                    help="permutations and bootstrap resamples per cell (default 2000)")
     s.add_argument("--seed", type=int, default=0, help="seed of the resampling (default 0)")
     s.add_argument("--no-fdr", action="store_true",
@@ -591,8 +766,9 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("regions", help="connected low-cost regions of each panel and their gaits")
     s.add_argument("results")
     s.add_argument("--metric", default="cot")
-    s.add_argument("--factor", type=float, default=2.0, help="region: within this factor of the panel minimum")
-    s.add_argument("--min-size", type=int, default=1, help="ignore regions of fewer cells")
+    s.add_argument("--factor", type=positive_float, default=2.0,
+                   help="region: within this factor of the panel minimum")
+    s.add_argument("--min-size", type=positive_int, default=1, help="ignore regions of fewer cells")
     _stat_args(s)
     s.set_defaults(func=cmd_regions)
 
@@ -605,7 +781,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("args", nargs=argparse.REMAINDER, help="the study's options")
     s.set_defaults(func=cmd_study)
 
-    s = sub.add_parser("check", help="validate a sweep spec without running it")
+    s = sub.add_parser("check", help="validate a sweep spec without running it: its size, file "
+                       "and estimated time", description="Validate a spec without running it, and "
+                       "say how large its run is: rollouts, results file, and an estimated time from"
+                       " the rollout rates earlier sweeps measured (unknown until one ran). Above "
+                       f"{MAX_ROLLOUTS_TEXT} rollouts or a {MAX_FILE_TEXT} file it warns: sweep and "
+                       "optimize then need --yes.")
     s.add_argument("spec")
     s.set_defaults(func=cmd_check)
 
@@ -649,11 +830,57 @@ def _main(argv=None) -> int:
     try:
         return args.func(args)
     except UserError as e:
-        print(f"gaitjax: error: {e}", file=sys.stderr)
+        print(f"gaitjax: error: {one_line(e)}", file=sys.stderr)
         return EXIT_USER_ERROR
     except KeyboardInterrupt:
         print("gaitjax: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except BrokenPipeError:
+        raise
+    except Exception as e:  # noqa: BLE001 - a bug: one line, the traceback in a file
+        if args.debug or os.environ.get("GAITJAX_DEBUG", "").strip() not in ("", "0"):
+            raise
+        return _internal_error(e, argv)
+
+
+def _internal_error(e: BaseException, argv) -> int:
+    """Report an unexpected error in one line on stderr: what failed, where (the innermost
+    gaitjax frame), and the file its full traceback was written to (in gaitjax's cache folder,
+    else the temporary directory). Returns :data:`EXIT_INTERNAL_ERROR`."""
+    import tempfile
+    import time
+    import traceback
+
+    frames = traceback.extract_tb(e.__traceback__)
+    ours = [f for f in frames if f"{os.sep}gaitjax{os.sep}" in f.filename] or frames
+    where = ""
+    if ours:
+        f = ours[-1]
+        rel = f.filename.split(f"{os.sep}gaitjax{os.sep}")[-1]
+        where = f" in {f.name} (gaitjax/{rel}:{f.lineno})"
+    text = "".join(traceback.format_exception(type(e), e, e.__traceback__))
+    command = " ".join(["gaitjax", *map(str, sys.argv[1:] if argv is None else argv)])
+    head = f"gaitjax {_version()}: {command}\n{time.strftime('%Y-%m-%d %H:%M:%S')}\n\n"
+    name = f"gaitjax-error-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}.txt"
+    from gaitjax.runtime import user_cache_dir
+
+    written = None
+    for d in (user_cache_dir(), Path(tempfile.gettempdir())):
+        if d is None:
+            continue
+        try:
+            d.mkdir(parents=True, exist_ok=True)
+            (d / name).write_text(head + text, encoding="utf-8")
+            written = d / name
+            break
+        except OSError:
+            continue
+    msg = one_line(f"{type(e).__name__}: {e}")[:200]
+    tail = (f"the full traceback is in {written}" if written is not None
+            else "the traceback could not be written; rerun with --debug to see it")
+    print(f"gaitjax: internal error{where}: {msg} (a bug, not your input: {tail}; "
+          "'gaitjax --debug ...' shows it)", file=sys.stderr)
+    return EXIT_INTERNAL_ERROR
 
 
 if __name__ == "__main__":

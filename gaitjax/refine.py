@@ -178,12 +178,40 @@ def refine_point(gev: GradEvaluator, x0, lo, hi, *, steps: int, lr: float, seeds
                         fd_grad=fd, fd_h=h, taken=np.array(taken, bool))
 
 
+def start_points(spec: Spec, start: str | None = None) -> list[np.ndarray]:
+    """Where each outer point's refinement starts: the spec's init, or the best of the
+    optimisation file ``start`` at that point (UserError: not an optimisation of these free
+    parameters, or a point without a finished, finite best). Reads files only: nothing is
+    compiled."""
+    from gaitjax.optimize.run import outer_points
+    from gaitjax.store.optimization import load_optimization, match_point
+
+    names = list(spec.free_names)
+    pts = outer_points(spec)
+    starts = [np.array([f.init for f in spec.free]) for _ in pts]
+    if start is None:
+        return starts
+    d = load_optimization(start)
+    if d.free != names:
+        raise UserError(f"{start}: its free parameters {d.free} differ from the spec's {names}")
+    for p, (label, vals) in enumerate(pts):
+        coords = {}
+        for ax in spec.axes:
+            v = vals[ax.param]
+            coords[ax.param] = (ax.labels[int(np.flatnonzero(ax.values == v)[0])]
+                                if ax.labels is not None else v)
+        q = match_point(d, coords) if spec.axes else 0
+        if q is None or not d.best_done[q] or not np.isfinite(d.best_cost[q]):
+            raise UserError(f"{start}: no finished optimisation with a finite best for {label}")
+        starts[p] = d.best_x[q]
+    return starts
+
+
 def run_refine(spec: Spec, out: str, *, start: str | None = None, steps: int = 20,
                lr: float = 0.02, seeds: int = 8, optimizer: str = "adam",
                verbose: bool = False) -> list[RefineResult]:
     """Refine every outer point of an optimisation spec; write ``out`` (HDF5)."""
     from gaitjax.optimize.run import outer_points
-    from gaitjax.store.optimization import load_optimization, match_point
     from gaitjax.registry import get_evaluator
     from gaitjax.versions import versions
 
@@ -196,21 +224,7 @@ def run_refine(spec: Spec, out: str, *, start: str | None = None, steps: int = 2
     lo = np.array([f.low for f in spec.free])
     hi = np.array([f.high for f in spec.free])
     pts = outer_points(spec)
-    starts = [np.array([f.init for f in spec.free]) for _ in pts]
-    if start is not None:
-        d = load_optimization(start)
-        if d.free != names:
-            raise UserError(f"{start}: its free parameters {d.free} differ from the spec's {names}")
-        for p, (label, vals) in enumerate(pts):
-            coords = {}
-            for ax in spec.axes:
-                v = vals[ax.param]
-                coords[ax.param] = (ax.labels[int(np.flatnonzero(ax.values == v)[0])]
-                                    if ax.labels is not None else v)
-            q = match_point(d, coords) if spec.axes else 0
-            if q is None or not d.best_done[q] or not np.isfinite(d.best_cost[q]):
-                raise UserError(f"{start}: no finished optimisation with a finite best for {label}")
-            starts[p] = d.best_x[q]
+    starts = start_points(spec, start)
     ev = get_evaluator(spec.robot, spec.gait, spec.duration, spec.settle)
     results = []
     t0 = time.perf_counter()

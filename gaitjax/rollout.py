@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import functools
 import math
+import os
 import sys
 import types
 from typing import Any, Mapping, NamedTuple
@@ -181,6 +182,12 @@ def rollout(robot: Robot, gait: Gait, params, key, *, n_steps: int, n_settle: in
     return res[0] if len(res) == 1 else res
 
 
+#: Test hook: with this environment variable set, building an :class:`Evaluator` (the way to
+#: every compile) raises, so a test can prove that a command refused its input before
+#: compiling anything (tests/test_bad_inputs.py).
+TEST_NO_COMPILE_ENV = "GAITJAX_TEST_NO_COMPILE"
+
+
 class Evaluator:
     """Batched rollouts of one robot with one gait over a fixed horizon: :func:`rollout`,
     jitted and vmapped.
@@ -195,6 +202,9 @@ class Evaluator:
     """
 
     def __init__(self, robot: Robot, gait: Gait, duration: float, settle: float):
+        if os.environ.get(TEST_NO_COMPILE_ENV):
+            raise RuntimeError(f"{TEST_NO_COMPILE_ENV} is set: an evaluator was requested, so a "
+                               "compile would follow (a check that should have come first)")
         self.robot, self.gait = robot, gait
         self.duration, self.settle = float(duration), float(settle)
         self.dt = float(robot.mj_model.opt.timestep)

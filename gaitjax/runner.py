@@ -4,9 +4,11 @@ Chunks. The grid is evaluated in chunks of one fixed size (the last one padded w
 last point), so one compiled function serves every chunk. The chunk is ``per_device x devices``:
 its batch axis is split over all visible devices with a NamedSharding of a 1-D Mesh
 (:mod:`gaitjax.sweep.shard`), one SPMD program on 1, 2 or 8 GPUs, or on several hosts under
-``jax.distributed``. The per-device size is, in order of precedence: ``chunk`` (``--chunk``,
-rounded up to a multiple of the device count); the size stored in the file by the run that
-started it (so a resumed sweep runs the very same compiled shape); else chosen from the device's
+``jax.distributed``. The per-device size is, in order of precedence: on a resume, the size
+stored in the file by the run that started it (so a resumed sweep runs the very same compiled
+shape; a ``--chunk`` or device count that differs is refused unless ``rechunk``, see
+:func:`resume_chunk`); ``chunk`` (``--chunk``, rounded up to a multiple of the device count);
+else chosen from the device's
 free memory and the footprint XLA measures for the compiled chunk (:mod:`gaitjax.sweep.memory`),
 at most a per-platform cap. A chunk that does not fit, by XLA's own memory analysis or by an
 out-of-memory error when it runs, is halved (still padded to one shape) and retried; the smaller
@@ -24,10 +26,14 @@ batched in the same chunks as the grid, resumed and sharded the same way. The pe
 reductions are written once the last rollout is (:meth:`SweepStore.finish`).
 
 Determinism. Every rollout's PRNG key (and ``[randomize]`` draw) derives from the sweep seed
-and its flat run index, never from the chunking, and a resumed sweep evaluates the same chunks (same size, same boundaries) as an
-uninterrupted one, so on the same device kind and count its metrics are bit-identical. XLA's
-floating point does depend on the compiled batch shape: another chunk size or device count gives
-results equal to round-off (amplified by the contact dynamics), not to the bit.
+and its flat run index, never from the chunking, and a resumed sweep evaluates the same chunks
+(same size, same boundaries) as an uninterrupted one, so on the same device kind and count (and
+the same gaitjax, JAX and XLA versions) its metrics are bit-identical to a straight run's. XLA's
+floating point does depend on the compiled batch shape: another chunk size or device count
+gives results equal to round-off (amplified by the contact dynamics), not to the bit, which is
+why a resume keeps the stored shape and refuses another one unless ``rechunk`` (``--rechunk``)
+is given. After each run the measured rollout rate is stored (:mod:`gaitjax.rates`) for the
+time estimates of later sweeps.
 
 Test hook: ``GAITJAX_TEST_KILL="SIG@POINT:K[,...]"`` sends signal SIG (KILL, TERM or INT) to this
 process at POINT of the K-th chunk of this run, where POINT is ``evaluating`` (the chunk's
@@ -48,6 +54,7 @@ from typing import Callable
 
 import numpy as np
 
+from gaitjax import rates
 from gaitjax.batch import BatchEvaluator, OutOfMemory
 from gaitjax.errors import UserError
 from gaitjax.signals import StopFlag
@@ -147,32 +154,77 @@ def _open(spec: Spec, out: str, place: Placement, versions: dict, overwrite: boo
     if not place.multi_process:
         st = open_store(out, spec, metrics, versions, overwrite=overwrite)
         return st, np.asarray(st.missing(), dtype=np.int64), st.run_info
-    st, err, done, b = None, None, np.zeros(spec.n_runs, np.int8), 0
+    st, err, done, b, nd = None, None, np.zeros(spec.n_runs, np.int8), 0, 0
     if place.lead:
         try:
             st = open_store(out, spec, metrics, versions, overwrite=overwrite)
             done = st.done_mask().reshape(-1).astype(np.int8)
             b = int(st.run_info.get("chunk_per_device", 0) or 0)
+            nd = int(st.run_info.get("n_devices", 0) or 0)
         except UserError as e:
             err = e
     h = np.frombuffer(spec.content_hash().encode(), np.uint8)
-    head = place.broadcast(np.concatenate([[0 if err else 1, b], h]).astype(np.int64))
+    head = place.broadcast(np.concatenate([[0 if err else 1, b, nd], h]).astype(np.int64))
     if err is not None:
         raise err
     if not head[0]:
         raise UserError(f"{out}: process 0 could not open the results file (see its error)")
-    if not np.array_equal(head[2:], h):
+    if not np.array_equal(head[3:], h):
         raise UserError(f"process {place.process_index}: this spec differs from process 0's; "
                         "every process must run the same sweep")
     done = place.broadcast(done)
-    info = {"chunk_per_device": int(head[1])} if head[1] else {}
+    info = {"chunk_per_device": int(head[1]), "n_devices": int(head[2])} if head[1] else {}
     return st, np.flatnonzero(done == 0).astype(np.int64), info
+
+
+def resume_chunk(out: str, stored: dict, done_before: int, chunk: int | None, n_dev: int,
+                 n_runs: int, rechunk: bool) -> tuple[int, str] | None:
+    """The chunk per device of a resumed sweep, and what chose it; None when ``out`` holds no
+    finished rollout (nothing to be consistent with).
+
+    A resume evaluates the stored chunk per device on the stored device count, whatever
+    ``--chunk`` says, so that it computes what a straight run would have, to the bit. A
+    ``chunk`` or device count that would change the compiled batch shape is refused, unless
+    ``rechunk`` (then the run goes on with the new shape, as asked).
+    """
+    stored_b = int(stored.get("chunk_per_device", 0) or 0)
+    stored_n = int(stored.get("n_devices", 0) or 0) or n_dev
+    if not done_before or not stored_b:
+        return None
+    want = math.ceil(min(chunk, n_runs) / n_dev) if chunk is not None else stored_b
+    if (want, n_dev) == (stored_b, stored_n):
+        return want, "--chunk" if chunk is not None else "stored"
+    if not rechunk:
+        what = []
+        if chunk is not None and want != stored_b:
+            what.append(f"--chunk {chunk} ({want} per device)")
+        if n_dev != stored_n:
+            what.append(f"{n_dev} device(s)")
+        raise UserError(
+            f"{out}: was started in chunks of {stored_b} per device on {stored_n} device(s); "
+            f"resuming it with {' on '.join(what)} would compute its remaining rollouts in "
+            "another batch shape, whose values differ from the stored ones' in the last bits "
+            "(XLA's round-off depends on the compiled shape; contacts amplify it): resume "
+            f"without --chunk{f' on {stored_n} device(s)' if n_dev != stored_n else ''}, or "
+            "pass --rechunk to accept that")
+    return want, "--chunk" if chunk is not None else "stored"
+
+
+def check_resume(spec: Spec, out: str, *, chunk: int | None, n_devices: int,
+                 rechunk: bool = False, overwrite: bool = False) -> None:
+    """Refuse (UserError), reading ``out`` only, a resume of ``out`` in another batch shape
+    than it was started in (:func:`resume_chunk`); nothing to check for a new file."""
+    if overwrite:
+        return
+    seen = store_mod.peek(out)
+    if seen is not None and seen["spec_hash"] == spec.content_hash():
+        resume_chunk(out, seen["run"], seen["done"], chunk, n_devices, spec.n_runs, rechunk)
 
 
 def run_sweep(spec: Spec, out: str, *, chunk: int | None = None, overwrite: bool = False,
               progress: bool = True, versions: dict | None = None,
               on_chunk: Callable[[int, int], None] | None = None, verbose: bool = False,
-              devices=None) -> SweepReport:
+              devices=None, rechunk: bool = False) -> SweepReport:
     """Evaluate every missing point of ``spec``'s grid and store it in ``out`` (HDF5).
 
     Args:
@@ -180,15 +232,21 @@ def run_sweep(spec: Spec, out: str, *, chunk: int | None = None, overwrite: bool
       out: results file; an existing file of the same spec is resumed (a complete one is left
         alone), one of another spec is refused unless ``overwrite``.
       chunk: rollouts per batched evaluation, rounded up to a multiple of the device count
-        (default: the size stored in the file, else chosen from free device memory).
+        (default: the size stored in the file, else chosen from free device memory). On a
+        resume the stored chunk per device is used; another one (or another device count)
+        is refused unless ``rechunk``.
       progress: show a progress bar over chunks (on stderr).
       on_chunk: called with (chunks done, chunks total) after each chunk is written.
       verbose: one line per chunk on stderr (rollouts evaluated, time, progress).
       devices: devices to spread the batch over (default: ``jax.devices()``).
+      rechunk: resume a file in another chunk size or on another device count than it was
+        started with (its remaining rollouts then differ from a straight run's in the last
+        bits); without it such a resume is refused.
 
     Raises:
-      UserError: a bad output path, file or spec (before anything is compiled), or a write that
-        fails (the rollouts marked done are kept).
+      UserError: a bad output path, file or spec (before anything is compiled), a resume in
+        another batch shape without ``rechunk``, or a write that fails (the rollouts marked
+        done are kept).
     """
     from gaitjax.registry import get_evaluator, metrics_for
     from gaitjax.versions import versions as _versions
@@ -199,6 +257,10 @@ def run_sweep(spec: Spec, out: str, *, chunk: int | None = None, overwrite: bool
     place = make_placement(devices)
     # the robot's own rollout may add metrics (the biped's walk metrics): they are stored too
     metrics = metrics_for(spec.robot)
+    if not place.multi_process:
+        # refuse a resume in another batch shape before the file is opened for writing
+        check_resume(spec, out, chunk=chunk, n_devices=place.n, rechunk=rechunk,
+                     overwrite=overwrite)
     st, missing, stored = _open(spec, out, place, versions or _versions(), overwrite, metrics)
     n_dev = place.n
     try:
@@ -221,7 +283,10 @@ def run_sweep(spec: Spec, out: str, *, chunk: int | None = None, overwrite: bool
         # The chunk depends on the grid (or what the file says), not on what is left: a resumed
         # sweep runs the same compiled shape with the same chunk boundaries.
         stored_b = int(stored.get("chunk_per_device", 0) or 0)
-        if chunk is not None:
+        resumed = resume_chunk(out, stored, done_before, chunk, n_dev, spec.n_runs, rechunk)
+        if resumed is not None:
+            b, limit = resumed
+        elif chunk is not None:
             b, limit = math.ceil(min(chunk, spec.n_runs) / n_dev), "--chunk"
         elif stored_b:
             b, limit = stored_b, "stored"
@@ -311,6 +376,10 @@ def run_sweep(spec: Spec, out: str, *, chunk: int | None = None, overwrite: bool
         elapsed = time.perf_counter() - t0
         if st is not None and done_before + computed == spec.n_runs:
             st.finish()
+        if place.lead and computed:
+            rates.record(spec.robot, place.describe(), rollouts=computed,
+                         seconds=elapsed - runner.compile_s, duration=spec.duration,
+                         chunk=b * n_dev, compile_s=runner.compile_s)
         fp = runner.compiled_sizes.get(b, (None, None))[1]
         return SweepReport(out, spec.n_runs, done_before, computed, b * n_dev, n_chunks,
                            interrupted, elapsed, _count_failed(st), evaluated=evaluated,

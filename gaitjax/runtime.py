@@ -77,16 +77,36 @@ def quiet_jax_logs() -> None:
     logging.getLogger("jax._src.xla_bridge").setLevel(logging.ERROR)
 
 
+#: values of ``GAITJAX_CACHE`` that turn the compile cache (and the stored rollout rates) off
+CACHE_OFF = ("", "0", "off", "none")
+
+
+def compile_cache_dir() -> Path | None:
+    """XLA's persistent compilation cache: ``GAITJAX_CACHE``, default ~/.cache/gaitjax/xla;
+    None where ``GAITJAX_CACHE`` turns it off (``off``, ``0``, ``none`` or empty)."""
+    cache = os.environ.get("GAITJAX_CACHE", str(Path.home() / ".cache" / "gaitjax" / "xla"))
+    if cache.strip().lower() in CACHE_OFF:
+        return None
+    return Path(cache).expanduser()
+
+
+def user_cache_dir() -> Path | None:
+    """gaitjax's own cache folder, next to the compile cache (its parent: ~/.cache/gaitjax by
+    default): the measured rollout rates live there. None where the cache is turned off."""
+    xla = compile_cache_dir()
+    return None if xla is None else xla.parent
+
+
 def enable_compile_cache() -> None:
     """Persist XLA compilations across processes (``GAITJAX_CACHE``, default ~/.cache/gaitjax)."""
-    cache = os.environ.get("GAITJAX_CACHE", str(Path.home() / ".cache" / "gaitjax" / "xla"))
-    if cache.lower() in ("", "0", "off", "none"):
+    cache = compile_cache_dir()
+    if cache is None:
         return
     try:
         import jax
 
         os.makedirs(cache, exist_ok=True)
-        jax.config.update("jax_compilation_cache_dir", cache)
+        jax.config.update("jax_compilation_cache_dir", str(cache))
         jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
     except Exception:  # noqa: BLE001 - the cache is an optimisation only
         pass
@@ -99,4 +119,4 @@ def setup(*, compile_cache: bool = True) -> None:
         enable_compile_cache()
 
 
-__all__ = ["enable_compile_cache", "quiet_jax_logs", "quiet_mjx_import", "setup"]
+__all__ = ["CACHE_OFF", "compile_cache_dir", "enable_compile_cache", "user_cache_dir", "quiet_jax_logs", "quiet_mjx_import", "setup"]

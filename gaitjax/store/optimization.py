@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from gaitjax.errors import UserError
-from gaitjax.store import netcdf
+from gaitjax.store import netcdf, tmpfiles
 from gaitjax.sweep.spec import Spec, diff_specs
 
 #: the ``gaitjax_kind`` root attribute of an optimisation file
@@ -78,6 +78,17 @@ def _metric_unit(spec: Spec) -> str:
     return next((m.unit for m in _metrics(spec) if m.name == spec.optimize.metric), "1")
 
 
+def estimated_size(spec: Spec, n_points: int, cap: int) -> int:
+    """Bytes of the optimisation file of ``spec``: ``n_points`` outer points of ``cap`` archive
+    (and history) rows each, as :func:`_create` lays them out."""
+    n, n_met = len(spec.free), len(_metrics(spec))
+    archive = 8 * n + 8 + 4 * 4 + 1 + 8 * n_met + 8 * 2  # x, cost, ints, done, metrics, rows
+    history = 8 * 6 + 8 * 4 + 8 * n + 1 + 8  # ints, floats, mean, done, row
+    best = 8 * (n + 4 + 2 * len(REEVAL) + n_met) + 64  # per point (and per run, roughly)
+    K = spec.optimize.instances if spec.optimize is not None else 1
+    return int(n_points * (cap * (archive + history) + best * (1 + K)) + 64 * 1024)
+
+
 def _create(path: str, spec: Spec, points, cap: int, versions: dict) -> None:
     parent = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(parent):
@@ -88,9 +99,8 @@ def _create(path: str, spec: Spec, points, cap: int, versions: dict) -> None:
     P, n = len(points), len(spec.free)
     N = cap * P
     free_names = np.array(list(spec.free_names), dtype=object)
-    tmp = os.path.join(parent, f".{os.path.basename(path)}.tmp-{os.getpid()}")
     try:
-        with netcdf.open_file(tmp, "w", track_order=True) as f:
+        with tmpfiles.creating(path) as tmp, netcdf.open_file(tmp, "w", track_order=True) as f:
             a = f.attrs
             a["gaitjax_kind"] = KIND
             a["spec"] = spec.text
@@ -173,11 +183,43 @@ def _create(path: str, spec: Spec, points, cap: int, versions: dict) -> None:
                 flag = m.kind == "bool"
                 netcdf.empty(bm, m.name, (P,), "i1" if flag else "f8", 0 if flag else np.nan, (mp,),
                              units=m.unit)
-        os.replace(tmp, path)
     except OSError as e:
-        if os.path.exists(tmp):
-            os.remove(tmp)
         raise UserError(f"{path}: cannot create results file ({' '.join(str(e).split())})") from None
+
+
+def check_existing(path: str, spec: Spec, cap: int, overwrite: bool) -> bool:
+    """Whether ``path`` holds this spec's optimisation to resume (read only: nothing changes);
+    False where a file is to be created (none there, or ``overwrite``).
+
+    Raises:
+      UserError: a directory; without ``overwrite``, a file that is not a readable
+        optimisation file, or one of another spec or layout.
+    """
+    if os.path.isdir(path):
+        raise UserError(f"{path}: is a directory")
+    if not os.path.exists(path) or overwrite:
+        return False
+    try:
+        f = netcdf.open_file(path, "r")
+    except OSError as e:
+        raise UserError(f"{path}: not a readable HDF5 file ({' '.join(str(e).split())[:120]});"
+                        " it was left untouched (--overwrite replaces it)") from None
+    with f:
+        kind = f.attrs.get("gaitjax_kind")
+        if kind != KIND:
+            raise UserError(f"{path}: is not a gaitjax optimisation file; it was left untouched"
+                            " (--overwrite replaces it)")
+        if f.attrs.get("spec_hash") != spec.content_hash():
+            try:
+                keys = diff_specs(json.loads(f.attrs["spec_content"]), spec.content())
+            except Exception:  # noqa: BLE001
+                keys = []
+            raise UserError(f"{path}: was written by a different spec"
+                            f"{' (differs in ' + ', '.join(keys) + ')' if keys else ''};"
+                            " use --overwrite to replace it or another -o")
+        if int(f.attrs.get("capacity", -1)) != cap:
+            raise UserError(f"{path}: layout differs from this version's; use --overwrite")
+    return True
 
 
 def open_optimization(path: str, spec: Spec, points, cap: int, versions: dict,
@@ -185,30 +227,8 @@ def open_optimization(path: str, spec: Spec, points, cap: int, versions: dict,
     """The results file of ``spec`` opened for writing (an ``h5py.File``), created if needed
     (``points``: the outer grid, ``(label, {axis: value})`` each; ``cap``: archive rows a
     point); another spec's file, or not an optimisation file, is refused unless ``overwrite``."""
-    if os.path.isdir(path):
-        raise UserError(f"{path}: is a directory")
-    if os.path.exists(path) and not overwrite:
-        try:
-            f = netcdf.open_file(path, "r")
-        except OSError as e:
-            raise UserError(f"{path}: not a readable HDF5 file ({' '.join(str(e).split())[:120]});"
-                            " it was left untouched (--overwrite replaces it)") from None
-        with f:
-            kind = f.attrs.get("gaitjax_kind")
-            if kind != KIND:
-                raise UserError(f"{path}: is not a gaitjax optimisation file; it was left untouched"
-                                " (--overwrite replaces it)")
-            if f.attrs.get("spec_hash") != spec.content_hash():
-                try:
-                    keys = diff_specs(json.loads(f.attrs["spec_content"]), spec.content())
-                except Exception:  # noqa: BLE001
-                    keys = []
-                raise UserError(f"{path}: was written by a different spec"
-                                f"{' (differs in ' + ', '.join(keys) + ')' if keys else ''};"
-                                " use --overwrite to replace it or another -o")
-            if int(f.attrs.get("capacity", -1)) != cap:
-                raise UserError(f"{path}: layout differs from this version's; use --overwrite")
-    elif os.path.exists(path) and overwrite:
+    resume = check_existing(path, spec, cap, overwrite)
+    if not resume and os.path.exists(path) and overwrite:
         os.remove(path)
     if not os.path.exists(path):
         _create(path, spec, points, cap, versions)
@@ -377,38 +397,46 @@ def load_optimization(path: str) -> OptimizationData:
     with f:
         if f.attrs.get("gaitjax_kind") != KIND:
             raise UserError(f"{path}: is not a gaitjax optimisation file")
-        A = f["archive"]
-        done = np.asarray(A["done"][:], bool)
-        H = f["history"]
-        hd = np.asarray(H["done"][:], bool)
-        P = f["points"]
-        pv = {k: np.asarray(P[k][:]) for k in P if k not in ("label", "point")}
-        labs = {k: json.loads(P[k].attrs["labels"]) for k in pv if "labels" in P[k].attrs}
-        robot, gait = _text(f.attrs["robot"]), _text(f.attrs["gait"])
-        coords = []
-        for i in range(len(P["label"])):
-            coords.append({k: (label_of(robot, gait, k, float(v[i]), labs[k]) if k in labs
-                               else float(v[i])) for k, v in pv.items()})
-        attrs = {k: _text(f.attrs.get(k, "?")) for k in ("spec_name", "robot", "gait")}
-        attrs["versions"] = _text(f.attrs.get("versions", "{}"))
-        attrs["instances"] = int(f.attrs.get("instances", 1))
-        return OptimizationData(
-            path=path, method=str(f.attrs["method"]), metric=str(f.attrs["metric"]),
-            free=json.loads(f.attrs["free"]), units=json.loads(f.attrs["free_units"]),
-            low=np.asarray(f.attrs["free_low"]), high=np.asarray(f.attrs["free_high"]),
-            labels=[_text(s) for s in P["label"][:]],
-            point_values=pv, point_coords=coords,
-            x=np.asarray(A["x"][:])[done], cost=np.asarray(A["cost"][:])[done],
-            generation=np.asarray(A["generation"][:])[done],
-            restart=np.asarray(A["restart"][:])[done], point=np.asarray(A["point"][:])[done],
-            instance=(np.asarray(A["instance"][:])[done] if "instance" in A
-                      else np.zeros(int(done.sum()), np.int32)),
-            metrics={k: np.asarray(A["metrics"][k][:])[done] for k in A["metrics"] if k != "row"},
-            best_x=np.asarray(f["best"]["x"][:]), best_cost=np.asarray(f["best"]["cost"][:]),
-            best_evals=np.asarray(f["best"]["evals"][:]),
-            best_done=np.asarray(f["best"]["done"][:], bool),
-            history={k: np.asarray(H[k][:])[hd] for k in H if k not in ("done", "row", "free")},
-            complete=bool(int(f.attrs["complete"])), attrs=attrs)
+        try:
+            return _load_optimization(f, path)
+        except (KeyError, ValueError, TypeError, RuntimeError, OSError) as e:
+            raise UserError(f"{path}: damaged optimisation file "
+                            f"({' '.join(str(e).split())[:120]})") from None
+
+
+def _load_optimization(f, path: str) -> OptimizationData:
+    A = f["archive"]
+    done = np.asarray(A["done"][:], bool)
+    H = f["history"]
+    hd = np.asarray(H["done"][:], bool)
+    P = f["points"]
+    pv = {k: np.asarray(P[k][:]) for k in P if k not in ("label", "point")}
+    labs = {k: json.loads(P[k].attrs["labels"]) for k in pv if "labels" in P[k].attrs}
+    robot, gait = _text(f.attrs["robot"]), _text(f.attrs["gait"])
+    coords = []
+    for i in range(len(P["label"])):
+        coords.append({k: (label_of(robot, gait, k, float(v[i]), labs[k]) if k in labs
+                           else float(v[i])) for k, v in pv.items()})
+    attrs = {k: _text(f.attrs.get(k, "?")) for k in ("spec_name", "robot", "gait")}
+    attrs["versions"] = _text(f.attrs.get("versions", "{}"))
+    attrs["instances"] = int(f.attrs.get("instances", 1))
+    return OptimizationData(
+        path=path, method=str(f.attrs["method"]), metric=str(f.attrs["metric"]),
+        free=json.loads(f.attrs["free"]), units=json.loads(f.attrs["free_units"]),
+        low=np.asarray(f.attrs["free_low"]), high=np.asarray(f.attrs["free_high"]),
+        labels=[_text(s) for s in P["label"][:]],
+        point_values=pv, point_coords=coords,
+        x=np.asarray(A["x"][:])[done], cost=np.asarray(A["cost"][:])[done],
+        generation=np.asarray(A["generation"][:])[done],
+        restart=np.asarray(A["restart"][:])[done], point=np.asarray(A["point"][:])[done],
+        instance=(np.asarray(A["instance"][:])[done] if "instance" in A
+                  else np.zeros(int(done.sum()), np.int32)),
+        metrics={k: np.asarray(A["metrics"][k][:])[done] for k in A["metrics"] if k != "row"},
+        best_x=np.asarray(f["best"]["x"][:]), best_cost=np.asarray(f["best"]["cost"][:]),
+        best_evals=np.asarray(f["best"]["evals"][:]),
+        best_done=np.asarray(f["best"]["done"][:], bool),
+        history={k: np.asarray(H[k][:])[hd] for k in H if k not in ("done", "row", "free")},
+        complete=bool(int(f.attrs["complete"])), attrs=attrs)
 
 
 def label_of(robot: str, gait: str, param: str, value: float, labels: list[str]) -> str:
@@ -435,6 +463,6 @@ def match_point(d: OptimizationData, coords: dict) -> int | None:
     return None
 
 
-__all__ = ["KIND", "OptimizationData", "PointResult", "Stored", "is_optimization_file",
+__all__ = ["KIND", "OptimizationData", "check_existing", "estimated_size", "PointResult", "Stored", "is_optimization_file",
            "label_of", "load_optimization", "match_point", "open_optimization", "read_best",
            "read_stored", "write_best", "write_columns", "write_history", "write_rows"]

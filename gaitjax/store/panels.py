@@ -192,11 +192,11 @@ def _load_results(path, metric: str, stat: str | None = None) -> Results:
         raise UserError(f"unknown --stat {stat!r} (valid: {', '.join(STATS)})")
     axes, data, attrs = read_results(path)
     names = list(axes)
-    if not names:
-        raise UserError(f"{path}: the sweep has no axes, nothing to plot")
     metrics = attrs["metric_names"]
     if metric not in metrics:
         raise UserError(f"{path}: unknown metric {metric!r} (valid: {', '.join(metrics)})")
+    if not names:
+        raise UserError(f"{path}: the sweep has no axes, nothing to plot")
     var = attrs["variables"]
     leaves = [n.split(".", 1)[-1] for n in names]
     views = []

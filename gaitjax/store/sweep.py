@@ -29,7 +29,9 @@ compute is spent (the free space is also checked first, for a clear message). :m
 writes the metrics, flushes, then marks the rollouts done and flushes again; a process killed at
 any point leaves a readable file in which every rollout marked done has its metrics. A new file is
 built under a temporary name and renamed into place, so an interrupted creation never leaves a
-half-made file. A complete file is opened read-only: resuming it changes nothing. A file whose
+half-made file; the leftovers of creations killed on the way (``.NAME.tmp-PID`` of processes
+that no longer exist) are removed when the next file is created in that directory
+(:mod:`gaitjax.store.tmpfiles`). A complete file is opened read-only: resuming it changes nothing. A file whose
 done mask disagrees with its metrics (a rollout marked done but never written) is refused as
 damaged.
 
@@ -69,9 +71,10 @@ import numpy as np
 
 from gaitjax.errors import UserError
 from gaitjax.params import MetricSpec
-from gaitjax.store import netcdf
-from gaitjax.store.sweep_read import (DONE, FORMAT, REPLICATE, InUse, attr_value, in_use,
-                                      is_lock_error, read_header, read_results, reason, str_attr)
+from gaitjax.store import netcdf, tmpfiles
+from gaitjax.store.sweep_read import (DONE, FORMAT, REPLICATE, InUse, attr_value, header,
+                                      in_use, is_lock_error, read_header, read_results, reason,
+                                      str_attr)
 from gaitjax.sweep.spec import Spec, diff_specs
 
 _STR = h5py.string_dtype("utf-8")
@@ -300,20 +303,12 @@ def _create(path: str, spec: Spec, metrics: Sequence[MetricSpec], versions: Mapp
         what = "is not a directory" if os.path.exists(parent) else "does not exist"
         raise UserError(f"{path}: directory {parent} {what}")
     _check_space(path, parent, estimated_size(spec, metrics))
-    tmp = os.path.join(parent, f".{os.path.basename(path)}.tmp-{os.getpid()}")
     try:
-        with h5py.File(tmp, "w", track_order=True) as f:
-            _write_layout(f, spec, metrics, versions)
-        os.replace(tmp, path)
+        with tmpfiles.creating(path) as tmp:
+            with h5py.File(tmp, "w", track_order=True) as f:
+                _write_layout(f, spec, metrics, versions)
     except OSError as e:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        why = reason(e)
-        raise UserError(f"{path}: cannot create results file in {parent} ({why})") from None
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
+        raise UserError(f"{path}: cannot create results file in {parent} ({reason(e)})") from None
 
 
 # ----------------------------------------------------------------------------------------------
@@ -586,6 +581,25 @@ class SweepStore:
                 f"{', complete' if self._f.id.valid and self.complete else ''})")
 
 
+def peek(path) -> dict | None:
+    """What a run of the sweep would find in ``path``, read without changing anything:
+    ``{"spec_hash", "complete", "done", "total", "run"}`` (``run``: the stored
+    :data:`RUN_ATTRS`), or None where there is no readable sweep file (:func:`open_store` then
+    creates it, or says why not)."""
+    path = os.fspath(path)
+    if not os.path.isfile(path):
+        return None
+    try:
+        with h5py.File(path, "r") as f:
+            head = header(f, path)
+            done = np.asarray(f[DONE][()])
+            run = {k: attr_value(f.attrs[k]) for k in RUN_ATTRS if k in f.attrs}
+    except (OSError, UserError):
+        return None
+    return {"spec_hash": head.spec_hash, "complete": head.complete,
+            "done": int(np.count_nonzero(done == 1)), "total": int(done.size), "run": run}
+
+
 def open_store(path, spec: Spec, metrics: Sequence[MetricSpec], versions: Mapping,
                overwrite: bool = False) -> SweepStore:
     """Open the results file of ``spec`` for writing: create it, or reopen it to resume.
@@ -622,32 +636,57 @@ def open_store(path, spec: Spec, metrics: Sequence[MetricSpec], versions: Mappin
         if m.kind not in _FILL:
             raise ValueError(f"metric {m.name!r}: unknown kind {m.kind!r} (float or flag)")
 
-    if os.path.isdir(path):
-        raise UserError(f"{path}: is a directory, not a results file")
-    if os.path.lexists(path):
-        try:
-            head = read_header(path)
-        except InUse:
-            raise
-        except UserError:
-            if not overwrite:
-                raise
-            head = None
-        if head is not None and not overwrite:
-            if head.spec_hash != spec.content_hash():
-                keys = diff_specs(head.content, spec.content()) or ["spec_hash"]
-                raise UserError(f"{path}: holds results of a different spec (differs in: "
-                                f"{', '.join(keys)}); choose another output file or overwrite it")
-            if head.metric_names != names:
-                raise UserError(f"{path}: holds metrics {', '.join(head.metric_names)} but this "
-                                f"evaluation computes {', '.join(names)}; choose another output "
-                                "file or overwrite it")
-            return SweepStore(path, spec, metrics, resumed=True, versions=versions,
-                              read_only=head.complete)
+    head = check_existing(path, spec, names, overwrite)
+    if head is not None:
+        return SweepStore(path, spec, metrics, resumed=True, versions=versions,
+                          read_only=head.complete)
     _create(path, spec, metrics, versions)
     return SweepStore(path, spec, metrics, resumed=False, versions=versions)
 
 
+def check_existing(path, spec: Spec, metric_names: Sequence[str], overwrite: bool = False):
+    """What :func:`open_store` finds at ``path``, read without changing anything: the
+    :class:`~gaitjax.store.sweep_read.Header` of a file of the same spec to resume, or None
+    where a file is to be created (none there, or ``overwrite``).
+
+    Raises:
+      UserError: a directory; a file in use; without ``overwrite``, a file of another spec or
+        other metrics, or one that is not a readable gaitjax results file.
+    """
+    path = os.fspath(path)
+    names = list(metric_names)
+    if os.path.isdir(path):
+        raise UserError(f"{path}: is a directory, not a results file")
+    if not os.path.lexists(path):
+        return None
+    try:
+        head = read_header(path)
+    except InUse:
+        raise
+    except UserError:
+        if not overwrite:
+            raise
+        return None
+    if overwrite:
+        return None
+    if head.spec_hash != spec.content_hash():
+        keys = diff_specs(head.content, spec.content()) or ["spec_hash"]
+        raise UserError(f"{path}: holds results of a different spec (differs in: "
+                        f"{', '.join(keys)}); choose another output file or overwrite it")
+    if head.metric_names != names:
+        raise UserError(f"{path}: holds metrics {', '.join(head.metric_names)} but this "
+                        f"evaluation computes {', '.join(names)}; choose another output "
+                        "file or overwrite it")
+    return head
+
+
+def check_space(path, spec: Spec, metrics: Sequence[MetricSpec]) -> None:
+    """Refuse (UserError) a new results file the disk has no room for."""
+    parent = os.path.dirname(os.path.abspath(os.fspath(path)))
+    if os.path.isdir(parent):
+        _check_space(os.fspath(path), parent, estimated_size(spec, metrics))
+
+
 __all__ = ["CELL_STATS", "DONE", "FORMAT", "REPLICATE", "RUN_ATTRS", "SURVIVAL", "SweepStore",
-           "estimated_size", "open_store", "range_slabs", "read_results", "reduce_cells",
+           "check_existing", "check_space", "estimated_size", "open_store", "peek", "range_slabs", "read_results", "reduce_cells",
            "reduction_names"]

@@ -27,6 +27,11 @@ REQUIRED_ATTRS = ("gaitjax_format", "spec_hash", "spec_content", "axis_names", "
                   "complete")
 
 
+#: what each other gaitjax file is (root attribute ``gaitjax_kind``), for messages
+OTHER_KINDS = {"optimize": "an optimisation file (written by gaitjax optimize)",
+               "refine": "a refinement file (written by gaitjax refine)"}
+
+
 class InUse(UserError):
     """The file is locked by another process (a sweep writing it)."""
 
@@ -105,6 +110,15 @@ def _checked_header(f: h5py.File, path: str) -> Header:
     def bad(what: str):
         raise UserError(f"{path}: not a gaitjax results file ({what})") from None
 
+    kind = f.attrs.get("gaitjax_kind")
+    if kind is not None and "gaitjax_format" not in f.attrs:
+        kind = str_attr(kind)
+        what = OTHER_KINDS.get(kind, f"a gaitjax {kind!r} file")
+        raise UserError(f"{path}: is {what}, not a sweep's results file") from None
+    if "gaitjax_format" not in f.attrs and str_attr(f.attrs.get("title", "")).startswith(
+            "gaitjax study"):
+        raise UserError(f"{path}: is a study's results file (gaitjax study), not a sweep's "
+                        "results file; open it with xarray.open_datatree") from None
     for key in REQUIRED_ATTRS:
         if key not in f.attrs:
             bad(f"missing attribute {key!r}")

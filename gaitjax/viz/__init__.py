@@ -11,13 +11,14 @@ portraits of clock gaits on the torus), :mod:`~gaitjax.viz.video` (offscreen ren
 """
 
 from gaitjax.viz.diagram import diagram_figure, footfall_summary, gait_period, stance, touchdowns
-from gaitjax.viz.recording import CONTACT_MARGIN, Recording, parse_at, point_params, record
+from gaitjax.viz.recording import (CONTACT_MARGIN, SAME_GAIT_NOTE, Recording, grid_cell, parse_at,
+                                   point_params, record)
 from gaitjax.viz.torus import (CLOCK_GAITS, TWO_PI, ClockTrace, circular_mean, clock_trace, last_cycles,
                                phase_differences, require_clock_gait, split_at_wraps, torus_figure,
                                torus_window, unwrap)
 from gaitjax.viz.video import render_frames, write_video
 
-__all__ = ["CLOCK_GAITS", "CONTACT_MARGIN", "TWO_PI", "ClockTrace", "Recording", "circular_mean", "clock_trace",
+__all__ = ["CLOCK_GAITS", "CONTACT_MARGIN", "SAME_GAIT_NOTE", "TWO_PI", "grid_cell", "ClockTrace", "Recording", "circular_mean", "clock_trace",
            "diagram_figure", "footfall_summary", "gait_period", "last_cycles", "parse_at", "phase_differences",
            "point_params", "record", "render_frames", "require_clock_gait", "split_at_wraps", "stance",
            "torus_figure", "torus_window", "touchdowns", "unwrap", "write_video"]
