@@ -72,12 +72,27 @@ def _pixels(text: str) -> int:
 EXIT_BROKEN_PIPE = 141
 
 
-def _load(spec_path: str):
-    from gaitjax.registry import REGISTRY
+class _LazyRegistry:
+    """The registry, imported (with JAX and MuJoCo, a second or two) only when a spec gets as
+    far as naming its robot: a missing, unreadable or malformed spec file is refused at once."""
+
+    def __getattr__(self, name):
+        from gaitjax.registry import REGISTRY
+
+        return getattr(REGISTRY, name)
+
+
+def _spec_path(spec_arg: str) -> str:
+    """The spec file a SPEC argument names (a path, or a shipped example's name)."""
     from gaitjax.shipped import resolve_spec
+
+    return resolve_spec(spec_arg)
+
+
+def _load(spec_path: str):
     from gaitjax.sweep.spec import load_spec
 
-    return load_spec(resolve_spec(spec_path), REGISTRY)
+    return load_spec(_spec_path(spec_path), _LazyRegistry())
 
 
 @contextlib.contextmanager
@@ -126,6 +141,13 @@ def cmd_sweep(a) -> int:
 
         init_distributed(a.coordinator, a.num_processes, a.process_id)
     lead = _lead_process() if distributed else True
+    if lead and (a.output or a.plot):  # the outputs named: checked before the spec is parsed
+        path = _spec_path(a.spec)
+        if a.output:
+            preflight.results_output(a.output, spec=path)
+        if a.plot:
+            preflight.plot_file(a.plot, "heat map", spec=path, option="--plot",
+                                others=[("-o", a.output)] if a.output else ())
     spec = _load(a.spec)
     if spec.is_optimization:
         raise UserError(f"{a.spec}: has [[free]] parameters: run it with 'gaitjax optimize'")
@@ -141,7 +163,7 @@ def cmd_sweep(a) -> int:
         preflight.results_output(out, spec=spec)
         if a.plot:
             preflight.plot_file(a.plot, "heat map", spec=spec, option="--plot",
-                                others=[("-o", out)], inputs=[out] if os.path.exists(out) else [])
+                                others=[("-o", out)])
         metrics = metrics_for(spec.robot)
         resumed = check_existing(out, spec, [m.name for m in metrics], a.overwrite)
         size = preflight.sweep_size(spec, out, overwrite=a.overwrite)
@@ -197,6 +219,14 @@ def cmd_sweep(a) -> int:
 def cmd_optimize(a) -> int:
     from gaitjax import preflight
 
+    path = _spec_path(a.spec)  # the files named: checked before the spec is parsed
+    if a.output:
+        preflight.results_output(a.output, spec=path, inputs=[a.heatmap] if a.heatmap else [])
+    if a.plot:
+        preflight.plot_file(a.plot, "samples plot", spec=path, option="--plot",
+                            others=[("-o", a.output)] if a.output else ())
+    if a.heatmap:
+        preflight.input_file(a.heatmap, "results file")
     spec = _load(a.spec)
     if not spec.is_optimization:
         raise UserError(f"{a.spec}: has no [[free]] parameters to optimise (see 'gaitjax params "
@@ -263,6 +293,11 @@ def cmd_optimize(a) -> int:
 def cmd_refine(a) -> int:
     from gaitjax import preflight
 
+    path = _spec_path(a.spec)  # the files named: checked before the spec is parsed
+    if a.start:
+        preflight.optimization_file(a.start, "optimisation file (--from)")
+    if a.output:
+        preflight.results_output(a.output, spec=path, inputs=[a.start] if a.start else [])
     spec = _load(a.spec)
     if not spec.is_optimization:
         raise UserError(f"{a.spec}: has no [[free]] parameters to refine")
@@ -313,6 +348,8 @@ def cmd_diagram(a) -> int:
     from gaitjax import preflight
     from gaitjax.viz import diagram_figure, record, require_clock_gait, torus_figure
 
+    if a.output:  # checked before the spec is parsed
+        preflight.plot_file(a.output, "diagram", spec=_spec_path(a.spec))
     spec = _load(a.spec)
     if a.torus:
         require_clock_gait(spec.gait)  # before any compile
@@ -344,6 +381,8 @@ def cmd_render(a) -> int:
     from gaitjax import preflight
     from gaitjax.viz import record, render_frames, write_video
 
+    if a.output:  # checked before the spec is parsed
+        preflight.video_file(a.output, spec=_spec_path(a.spec))
     spec = _load(a.spec)
     out = a.output or _default_video(spec.name)
     preflight.video_file(out, spec=spec)

@@ -86,14 +86,15 @@ def output_file(path, what: str, *, suffixes: tuple[str, ...] | None = None,
       what: what is written there ("heat map", "results file", ...), for messages.
       suffixes: the accepted endings (lower case), None for any but ``.toml``.
       inputs: the command's input files: none may be the output.
-      spec: the command's spec (its ``path`` is an input too).
+      spec: the command's spec, or its file's path (an input too).
       option: the option that named it, for messages.
       others: the command's other outputs (``(option, path)`` pairs): none may be this one.
       forbid: endings refused (a results file named ``.png``).
     """
     path = os.fspath(path)
     ext = os.path.splitext(path)[1].lower()
-    spec_path = getattr(spec, "path", None)
+    spec_path = spec if isinstance(spec, (str, os.PathLike)) else getattr(spec, "path", None)
+    spec_path = os.fspath(spec_path) if spec_path is not None else None
     for inp in [spec_path, *inputs]:
         if inp and os.path.exists(path) and _same_file(path, inp):
             if spec_path and inp == spec_path:
@@ -311,10 +312,9 @@ class Size:
 
         why = []
         if self.new_file and self.rollouts > MAX_ROLLOUTS:
-            why.append(f"{self.rollouts:,} rollouts (limit {MAX_ROLLOUTS:,})")
+            why.append(f"more than {MAX_ROLLOUTS:,} rollouts")
         if self.new_file and self.file_bytes > MAX_FILE_BYTES:
-            why.append(f"a results file of {fmt_bytes(self.file_bytes)} (limit "
-                       f"{fmt_bytes(MAX_FILE_BYTES)})")
+            why.append(f"a results file above {fmt_bytes(MAX_FILE_BYTES)}")
         return why
 
     def time_text(self) -> str:
@@ -338,7 +338,7 @@ class Size:
         """``size: ...``, ``file: ...``, ``estimated time: ...`` (no prefix)."""
         from gaitjax.sweep.memory import fmt_bytes
 
-        left = f", {self.left:,} left to compute" if self.left != self.rollouts else ""
+        left = f", {self.left} left to compute" if self.left != self.rollouts else ""
         file = (f"about {fmt_bytes(self.file_bytes)}" if self.new_file
                 else "exists (resumed in place)")
         return [f"size: {self.describe} of {self.duration:g} s{left}",
@@ -347,15 +347,18 @@ class Size:
 
     def require_yes(self, spec_name: str, yes: bool) -> None:
         """Refuse (one line) work above the limits unless ``--yes``."""
+        from gaitjax.sweep.memory import fmt_bytes
+
         why = self.over_limit()
         if why and not yes:
-            raise UserError(f"{spec_name}: {self.describe}: {' and '.join(why)}; nothing was "
-                            "created: check the spec ('gaitjax check SPEC'), or pass --yes to "
-                            "run it")
+            raise UserError(f"{spec_name}: {self.describe} and a results file of about "
+                            f"{fmt_bytes(self.file_bytes)}: {' or '.join(why)} run only with "
+                            "--yes; nothing was created (check the spec with 'gaitjax check "
+                            "SPEC', or pass --yes to run it)")
 
     def warning(self) -> str | None:
         why = self.over_limit()
-        return (f"warning: {' and '.join(why)}: gaitjax sweep and optimize run it only with "
+        return (f"warning: {' and '.join(why)}: gaitjax sweep and optimize run this only with "
                 "--yes") if why else None
 
 

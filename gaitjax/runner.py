@@ -217,7 +217,8 @@ def check_resume(spec: Spec, out: str, *, chunk: int | None, n_devices: int,
     if overwrite:
         return
     seen = store_mod.peek(out)
-    if seen is not None and seen["spec_hash"] == spec.content_hash():
+    if (seen is not None and seen["spec_hash"] == spec.content_hash()
+            and seen["done"] < seen["total"]):  # a complete file computes nothing
         resume_chunk(out, seen["run"], seen["done"], chunk, n_devices, spec.n_runs, rechunk)
 
 

@@ -27,8 +27,8 @@ def kind_of(path: str) -> str | None:
             if kind is not None:
                 return kind.decode() if isinstance(kind, bytes) else str(kind)
             return "sweep" if "gaitjax_format" in f.attrs else "study"
-    except OSError:
-        return None
+    except (OSError, RuntimeError, KeyError, ValueError, TypeError):
+        return None  # not HDF5, or damaged: the reader that opens it says why
 
 
 __all__ = ["kind_of"]

@@ -242,7 +242,7 @@ def is_optimization_file(path: str) -> bool:
     try:
         with netcdf.open_file(path, "r") as f:
             return f.attrs.get("gaitjax_kind") == KIND
-    except OSError:
+    except (OSError, RuntimeError, KeyError, ValueError, TypeError):
         return False
 
 
