@@ -891,12 +891,23 @@ def _internal_error(e: BaseException, argv) -> int:
     import traceback
 
     frames = traceback.extract_tb(e.__traceback__)
-    ours = [f for f in frames if f"{os.sep}gaitjax{os.sep}" in f.filename] or frames
+    libs = {os.path.realpath(p) for p in (sys.prefix, sys.base_prefix, sys.exec_prefix)}
+    package = os.path.dirname(os.path.abspath(__file__))
+
+    def ours_(f) -> bool:  # gaitjax's code (installed or not), or code that is no library's
+        path = os.path.realpath(f.filename)
+        return (path.startswith(os.path.realpath(package) + os.sep)
+                or not (any(path.startswith(p + os.sep) for p in libs)
+                        or "site-packages" in path))
+
+    ours = [f for f in frames if ours_(f)] or frames
     where = ""
     if ours:
         f = ours[-1]
-        rel = f.filename.split(f"{os.sep}gaitjax{os.sep}")[-1]
-        where = f" in {f.name} (gaitjax/{rel}:{f.lineno})"
+        shown = (os.path.join("gaitjax", os.path.relpath(f.filename, package))
+                 if os.path.abspath(f.filename).startswith(package + os.sep)
+                 else os.path.basename(f.filename))
+        where = f" in {f.name} ({shown}:{f.lineno})"
     text = "".join(traceback.format_exception(type(e), e, e.__traceback__))
     command = " ".join(["gaitjax", *map(str, sys.argv[1:] if argv is None else argv)])
     head = f"gaitjax {_version()}: {command}\n{time.strftime('%Y-%m-%d %H:%M:%S')}\n\n"
