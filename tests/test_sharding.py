@@ -41,7 +41,8 @@ DRIVER = textwrap.dedent("""
     from gaitjax.cli import main
     spec, fresh, partial = sys.argv[1:4]
     rcs = [main(["sweep", spec, "-o", fresh, "--chunk", "{batch}", "-v"]),
-           main(["sweep", spec, "-o", partial, "--chunk", "{batch}", "-v"])]
+           main(["sweep", spec, "-o", partial, "--chunk", "{batch}", "-v"]),
+           main(["sweep", spec, "-o", partial, "--chunk", "{batch}", "--rechunk", "-v"])]
     print("RESULT", json.dumps({{"rcs": rcs, "devices": len(jax.devices()),
                                 "placed": sorted(seen)}}), flush=True)
 """)
@@ -77,7 +78,7 @@ def runs(tmp_path_factory, evaluator):
 
 
 def test_every_chunk_is_split_over_the_four_devices(runs):
-    assert runs["rcs"] == [0, 0] and runs["devices"] == 4
+    assert runs["rcs"] == [0, 2, 0] and runs["devices"] == 4
     # every input leaf of every chunk: BATCH rollouts, on 4 devices, batch axis sharded
     assert runs["placed"] == [[BATCH, 4, ["batch"]]]
     assert (f"computed {N} rollouts in 3 chunk(s) of {BATCH} ({BATCH // 4}/device x 4 cpu, "
@@ -109,11 +110,15 @@ def test_four_devices_give_the_one_device_results(runs):
         assert np.abs(a - b).max() <= 0.15 * scale, (m, a, b)
 
 
-def test_a_one_device_sweep_resumes_on_four(runs):
+def test_a_one_device_sweep_resumes_on_four_only_with_rechunk(runs):
     one, _ = metrics_of(runs["ref"])
     fresh, _ = metrics_of(runs["fresh"])
     mixed, done = metrics_of(runs["partial"])
     assert done.all()
+    # without --rechunk the other device count is refused (the second run: status 2) ...
+    assert ("was started in chunks of 8 per device on 1 device(s); resuming it with --chunk 8 "
+            "(2 per device) on 4 device(s) would compute") in runs["log"]
+    # ... with it the resume goes on, and says its results may differ in the last bits
     assert ("was computed with chunks of 8 per device on 1 device(s), this run uses 2 on 4: its "
             "results may differ from the earlier ones in the last bits") in runs["log"]
     for m in METRIC_NAMES:
