@@ -478,8 +478,11 @@ def test_write_failure_at_creation_is_refused_before_any_compute(spec_file, tmp_
 def test_unwritable_output_path_is_refused_before_any_compute(spec_file, capsys, monkeypatch):
     _no_compute(monkeypatch)
     rc, err = _sweep_cli(capsys, spec_file, "-o", "/proc/self/x.h5")
-    assert rc == 2 and err == ["gaitjax: error: /proc/self/x.h5: cannot create results file in "
-                               "/proc/self (" + err[0].split("(", 1)[1]]
+    # refused by the output check (the directory is not writable), or else at creation
+    assert rc == 2 and len(err) == 1, err
+    assert err[0] in ("gaitjax: error: /proc/self/x.h5: directory /proc/self is not writable",
+                      "gaitjax: error: /proc/self/x.h5: cannot create results file in "
+                      "/proc/self (" + err[0].split("(", 1)[-1]), err[0]
 
 
 def test_disk_full_mid_sweep_keeps_what_is_done_and_resumes(spec_file, reference, tmp_path,
