@@ -386,8 +386,8 @@ def cmd_render(a) -> int:
     spec = _load(a.spec)
     out = a.output or _default_video(spec.name)
     preflight.video_file(out, spec=spec)
-    at, vals, where = _point(a, spec)
     preflight.offscreen_gl()  # no OpenGL context: said now, not after the rollout
+    at, vals, where = _point(a, spec)
     quiet_jax_logs()
     with _stage(f"gaitjax: recording {spec.duration:g} s of {spec.name} (compile and run)",
                 not a.quiet):

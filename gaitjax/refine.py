@@ -217,6 +217,9 @@ def run_refine(spec: Spec, out: str, *, start: str | None = None, steps: int = 2
 
     if not spec.is_optimization:
         raise UserError(f"{spec.path or '<spec>'}: has no [[free]] parameters to refine")
+    from gaitjax.store.tmpfiles import refuse_spec
+
+    refuse_spec(out, spec.path)
     parent = os.path.dirname(os.path.abspath(out))
     if not os.path.isdir(parent) or not os.access(parent, os.W_OK):
         raise UserError(f"{out}: directory {parent} does not exist or is not writable")

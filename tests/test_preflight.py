@@ -100,6 +100,22 @@ def test_a_huge_sweep_without_yes_creates_nothing(tmp_path, capsys, monkeypatch)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["huge.toml"]  # not even a tmp file
 
 
+def test_no_store_writes_over_a_spec(tmp_path):
+    """The library refuses it too (gaitjax.run, run_optimize, run_refine): a path ending in
+    .toml, or the spec file under another name."""
+    from gaitjax.registry import metrics_for
+    from gaitjax.store.sweep import open_store
+
+    spec_file = tmp_path / "small.toml"
+    spec_file.write_text(SMALL)
+    os.link(spec_file, tmp_path / "alias.h5")
+    spec = parse(path=str(spec_file))
+    for out in (spec_file, tmp_path / "alias.h5", tmp_path / "other.toml"):
+        with pytest.raises(UserError, match="a spec is never overwritten"):
+            open_store(out, spec, metrics_for("minitaur"), {}, overwrite=True)
+    assert spec_file.read_text() == SMALL and not (tmp_path / "other.toml").exists()
+
+
 # ---- measured rates -----------------------------------------------------------------------
 
 

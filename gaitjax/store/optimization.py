@@ -227,6 +227,7 @@ def open_optimization(path: str, spec: Spec, points, cap: int, versions: dict,
     """The results file of ``spec`` opened for writing (an ``h5py.File``), created if needed
     (``points``: the outer grid, ``(label, {axis: value})`` each; ``cap``: archive rows a
     point); another spec's file, or not an optimisation file, is refused unless ``overwrite``."""
+    tmpfiles.refuse_spec(path, spec.path)
     resume = check_existing(path, spec, cap, overwrite)
     if not resume and os.path.exists(path) and overwrite:
         os.remove(path)

@@ -636,6 +636,7 @@ def open_store(path, spec: Spec, metrics: Sequence[MetricSpec], versions: Mappin
         if m.kind not in _FILL:
             raise ValueError(f"metric {m.name!r}: unknown kind {m.kind!r} (float or flag)")
 
+    tmpfiles.refuse_spec(path, spec.path)
     head = check_existing(path, spec, names, overwrite)
     if head is not None:
         return SweepStore(path, spec, metrics, resumed=True, versions=versions,

@@ -23,6 +23,24 @@ TMP_RE = re.compile(r"^\.(?P<name>.+)\.tmp-(?P<pid>\d+)$")
 _HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
 
 
+def refuse_spec(path, spec_path: str | None) -> None:
+    """A results file is never written over a spec: ``path`` ending in ``.toml``, or the file
+    ``spec_path`` itself under any name (a link), is refused (UserError)."""
+    from gaitjax.errors import UserError
+
+    path = os.fspath(path)
+    same = False
+    if spec_path and os.path.exists(path):
+        try:
+            same = os.path.samefile(path, spec_path)
+        except OSError:
+            same = False
+    if same or path.lower().endswith(".toml"):
+        what = "is the spec file" if same else "ends in .toml"
+        raise UserError(f"{path}: {what}; a spec is never overwritten by results: choose "
+                        "another output file (ending in .h5)")
+
+
 def tmp_name(path: str, pid: int | None = None) -> str:
     """The temporary file ``path`` is built in (same directory)."""
     parent, base = os.path.split(os.path.abspath(path))
@@ -153,4 +171,4 @@ def creating(path: str):
         raise
 
 
-__all__ = ["TMP_RE", "creating", "remove_stale", "tmp_name"]
+__all__ = ["TMP_RE", "creating", "refuse_spec", "remove_stale", "tmp_name"]
