@@ -405,7 +405,6 @@ def cmd_render(a) -> int:
 
 def cmd_plot(a) -> int:
     from gaitjax import preflight
-    from gaitjax.plot import plot_heatmaps
 
     preflight.input_file(a.results, "results file")
     if preflight.results_kind(a.results) == "optimize":
@@ -429,6 +428,8 @@ def cmd_plot(a) -> int:
     preflight.sweep_file(a.results, "plot", metric=a.metric, stat=a.stat, axes=True)
     png = a.output or str(Path(a.results).with_suffix("")) + f"_{a.metric}.png"
     preflight.plot_file(png, "heat map", inputs=[a.results])
+    from gaitjax.plot import plot_heatmaps
+
     png = plot_heatmaps(a.results, png, metric=a.metric, x=a.x, y=a.y,
                         log={"auto": None, "on": True, "off": False}[a.log], stat=a.stat,
                         min_survival=a.min_survival)
@@ -438,14 +439,15 @@ def cmd_plot(a) -> int:
 
 def cmd_info(a) -> int:
     from gaitjax import preflight
-    from gaitjax.store.sweep import read_results
 
     preflight.input_file(a.results, "results file")
-    from gaitjax.optimize.report import info_lines
-
     if preflight.results_kind(a.results) == "optimize":
+        from gaitjax.optimize.report import info_lines
+
         print("\n".join(info_lines(a.results)))
         return 0
+    from gaitjax.store.sweep import read_results
+
     axes, metrics, attrs = read_results(a.results)
     done = metrics.get("done")
     print(f"{a.results}: {attrs.get('name', '?')} ({attrs.get('robot', '?')} / {attrs.get('gait', '?')})")
@@ -478,9 +480,10 @@ def cmd_info(a) -> int:
 
 def cmd_regions(a) -> int:
     from gaitjax import preflight
-    from gaitjax.analysis import low_cost_regions
 
     preflight.sweep_file(a.results, "regions", metric=a.metric, stat=a.stat, min_axes=2)
+    from gaitjax.analysis import low_cost_regions
+
     regions = low_cost_regions(a.results, metric=a.metric, factor=a.factor, min_size=a.min_size,
                                stat=a.stat, min_survival=a.min_survival)
     from gaitjax.tables import regions_table
@@ -491,13 +494,16 @@ def cmd_regions(a) -> int:
 
 def cmd_compare(a) -> int:
     from gaitjax import preflight
+
+    png = a.output or (str(Path(a.b).with_suffix("")) + f"_vs_{Path(a.a).stem}_{a.metric}.png")
+    if a.output:
+        preflight.plot_file(png, "comparison plot", inputs=[a.a, a.b])
+    for path in (a.a, a.b):
+        preflight.sweep_file(path, "compare", metric=a.metric, replicated=True, axes=True)
+    preflight.plot_file(png, "comparison plot", inputs=[a.a, a.b])
     from gaitjax.compare import compare_figure, compare_files
     from gaitjax.plot import save_png
 
-    for path in (a.a, a.b):
-        preflight.sweep_file(path, "compare", metric=a.metric, replicated=True, axes=True)
-    png = a.output or (str(Path(a.b).with_suffix("")) + f"_vs_{Path(a.a).stem}_{a.metric}.png")
-    preflight.plot_file(png, "comparison plot", inputs=[a.a, a.b])
     c = compare_files(a.a, a.b, metric=a.metric, stat=a.stat, level=a.level,
                       resamples=a.resamples, seed=a.seed, fdr=not a.no_fdr)
     for line in c.lines():
@@ -581,7 +587,7 @@ def cmd_params(a) -> int:
 
 def _stat_args(s) -> None:
     """--stat and --min-survival: how a replicated file's cells are read."""
-    from gaitjax.store.panels import STATS
+    from gaitjax.store import STATS
 
     s.add_argument("--stat", choices=STATS, default=None,
                    help="replicated files: the statistic of each cell over its surviving "

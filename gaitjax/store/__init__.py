@@ -15,6 +15,11 @@ options (a file's groups with ``group=NAME``; xarray reads them through h5netcdf
 
 from __future__ import annotations
 
+#: what a cell of a replicated file shows (``--stat``): a statistic of the metric over the
+#: surviving replicates, the survival fraction, or the width of the interval of the mean
+#: (:mod:`gaitjax.store.panels`; here, so that the command line needs no numpy to list them)
+STATS = ("mean", "median", "std", "survival", "ci")
+
 
 def kind_of(path: str) -> str | None:
     """``"sweep"``, ``"optimize"`` or ``"study"`` (a study's netCDF file), from the file's root
@@ -31,4 +36,4 @@ def kind_of(path: str) -> str | None:
         return None  # not HDF5, or damaged: the reader that opens it says why
 
 
-__all__ = ["kind_of"]
+__all__ = ["STATS", "kind_of"]

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gaitjax.errors import UserError
+from gaitjax.store import STATS
 from gaitjax.store.sweep import DONE, read_results
 from gaitjax.store.sweep_read import read_cell_stats
 from gaitjax.sweep.grid import resolve_axis_name
@@ -27,9 +28,6 @@ from gaitjax.sweep.grid import resolve_axis_name
 FAILED_METRIC = "failed"
 #: cell categories: computed and finite, failed, finished but not finite, not computed
 CAT_OK, CAT_FAILED, CAT_NONFINITE, CAT_PENDING = 0, 1, 2, 3
-#: what a cell of a replicated file shows (``--stat``): a statistic of the metric over the
-#: surviving replicates, the survival fraction, or the width of the interval of the mean
-STATS = ("mean", "median", "std", "survival", "ci")
 
 
 @dataclass(frozen=True)
