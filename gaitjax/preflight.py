@@ -22,7 +22,6 @@ from __future__ import annotations
 import importlib.util
 import os
 from dataclasses import dataclass, field
-from pathlib import Path
 
 from gaitjax.errors import UserError
 
@@ -258,7 +257,7 @@ def heatmap_file(path, *, metric: str, free: tuple[str, ...] | list[str]) -> Non
     """``--heatmap GRID.h5``: a sweep file holding ``metric`` whose axes include the free
     parameters the samples are drawn over (the first two)."""
     head = sweep_file(path, "--heatmap", metric=metric)
-    want = [n for n in list(free)[:2]]
+    want = list(free)[:2]
     missing = [n for n in want if n not in head.axis_names]
     if missing:
         raise UserError(f"{path}: --heatmap: its axes ({', '.join(head.axis_names) or 'none'}) "
