@@ -15,6 +15,11 @@ options (a file's groups with ``group=NAME``; xarray reads them through h5netcdf
 
 from __future__ import annotations
 
+#: what a cell of a replicated file shows (``--stat``): a statistic of the metric over the
+#: surviving replicates, the survival fraction, or the width of the interval of the mean
+#: (:mod:`gaitjax.store.panels`; here, so that the command line needs no numpy to list them)
+STATS = ("mean", "median", "std", "survival", "ci")
+
 
 def kind_of(path: str) -> str | None:
     """``"sweep"``, ``"optimize"`` or ``"study"`` (a study's netCDF file), from the file's root
@@ -27,8 +32,8 @@ def kind_of(path: str) -> str | None:
             if kind is not None:
                 return kind.decode() if isinstance(kind, bytes) else str(kind)
             return "sweep" if "gaitjax_format" in f.attrs else "study"
-    except OSError:
-        return None
+    except (OSError, RuntimeError, KeyError, ValueError, TypeError):
+        return None  # not HDF5, or damaged: the reader that opens it says why
 
 
-__all__ = ["kind_of"]
+__all__ = ["STATS", "kind_of"]

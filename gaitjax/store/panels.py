@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gaitjax.errors import UserError
+from gaitjax.store import STATS
 from gaitjax.store.sweep import DONE, read_results
 from gaitjax.store.sweep_read import read_cell_stats
 from gaitjax.sweep.grid import resolve_axis_name
@@ -27,9 +28,6 @@ from gaitjax.sweep.grid import resolve_axis_name
 FAILED_METRIC = "failed"
 #: cell categories: computed and finite, failed, finished but not finite, not computed
 CAT_OK, CAT_FAILED, CAT_NONFINITE, CAT_PENDING = 0, 1, 2, 3
-#: what a cell of a replicated file shows (``--stat``): a statistic of the metric over the
-#: surviving replicates, the survival fraction, or the width of the interval of the mean
-STATS = ("mean", "median", "std", "survival", "ci")
 
 
 @dataclass(frozen=True)
@@ -192,11 +190,11 @@ def _load_results(path, metric: str, stat: str | None = None) -> Results:
         raise UserError(f"unknown --stat {stat!r} (valid: {', '.join(STATS)})")
     axes, data, attrs = read_results(path)
     names = list(axes)
-    if not names:
-        raise UserError(f"{path}: the sweep has no axes, nothing to plot")
     metrics = attrs["metric_names"]
     if metric not in metrics:
         raise UserError(f"{path}: unknown metric {metric!r} (valid: {', '.join(metrics)})")
+    if not names:
+        raise UserError(f"{path}: the sweep has no axes, nothing to plot")
     var = attrs["variables"]
     leaves = [n.split(".", 1)[-1] for n in names]
     views = []
