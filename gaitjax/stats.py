@@ -7,10 +7,10 @@ values may be inf or NaN) and counted only against the survival; an entry marked
 is not finite is treated as failed. Write k = n_ok for a cell's number of survivors
 x_1 <= ... <= x_k (sorted).
 
-Point statistics (S1): mean = sum x_i / k, median = (x_(floor((k-1)/2)+1) + x_(floor(k/2)+1)) / 2,
+Point statistics (C1): mean = sum x_i / k, median = (x_(floor((k-1)/2)+1) + x_(floor(k/2)+1)) / 2,
 std = sqrt(sum (x_i - mean)^2 / (k - 1)), survival = k / n.
 
-Bootstrap intervals (S2): each cell's survivors are resampled with replacement, k draws per
+Bootstrap intervals (C2): each cell's survivors are resampled with replacement, k draws per
 resample, B times (B = ``resamples``); the statistic of every resample gives the bootstrap
 distribution, whose quantiles (linear interpolation between the order statistics of the B
 values) bound the interval. Small k is the normal use (n = 4 to 16), where the plain percentile
@@ -43,7 +43,7 @@ median lie in it), so for a continuous symmetric law the coverage cannot exceed
 P(x_1 < truth < x_k) = 1 - 2^(1-k): 0.5, 0.75, 0.875, 0.9375 at k = 2, 3, 4, 5. Below k = 6 a
 95 % interval is therefore shorter than its name, whatever the expansion.
 
-Random draws (S3): one ``numpy.random.Generator`` (PCG64, ``default_rng(seed)``) is consumed
+Random draws (C3): one ``numpy.random.Generator`` (PCG64, ``default_rng(seed)``) is consumed
 cell by cell in the flattened cell order, every cell taking the same number of float32 uniforms,
 n * B (n the replicate count, whatever the cell's k); resample r's i-th index is
 floor(u * k) for the first k of its n uniforms and the rest are not used. Blocks of cells (which
@@ -53,7 +53,7 @@ flattened order, n and B. (One seeded Generator per cell, ``default_rng([seed, c
 make a cell independent of its position too, but costs a Python-level draw per cell.) The
 float32 uniforms resolve 2^-24, so each index has probability 1/k to within about 2^-23.
 
-Map comparisons (S4), :func:`compare_maps`: two maps of the same cells (replicate counts n_a,
+Map comparisons (C4), :func:`compare_maps`: two maps of the same cells (replicate counts n_a,
 n_b may differ) give per cell the difference of a statistic, b minus a, its bootstrap interval,
 a permutation p-value, Benjamini-Hochberg q-values across the testable cells, a verdict, and a
 Fisher exact test of the survival counts.
@@ -98,7 +98,7 @@ def _cells(values, ok):
 
 
 def _point_stats(x, k):
-    """(S1) of sorted survivors x (C, n) (+inf padded) and counts k: mean, median, std, with NaN
+    """(C1) of sorted survivors x (C, n) (+inf padded) and counts k: mean, median, std, with NaN
     where k == 0 (and std where k < 2)."""
     n = x.shape[-1]
     live = np.arange(n) < k[:, None]
@@ -119,7 +119,7 @@ def _point_stats(x, k):
 # ---- interval levels and quantiles -----------------------------------------------------------
 def expanded_tail(k, level=DEFAULT_LEVEL):
     """Hesterberg's expanded lower percentile alpha'/2 = Phi(-sqrt(k/(k-1)) t_{k-1,1-alpha/2})
-    (S2) for sample sizes k (array); NaN where k < 2."""
+    (C2) for sample sizes k (array); NaN where k < 2."""
     k = np.asarray(k, dtype=np.float64)
     df = np.where(k >= 2, k - 1, np.nan)
     z = np.sqrt(k / df) * special.stdtrit(df, 0.5 + level / 2)
@@ -127,7 +127,7 @@ def expanded_tail(k, level=DEFAULT_LEVEL):
 
 
 def welch_tail(k_a, k_b, s_a, s_b, level=DEFAULT_LEVEL):
-    """The expansion of (S2) carried to a difference of two independent samples' statistics:
+    """The expansion of (C2) carried to a difference of two independent samples' statistics:
     with v = s^2 / k per side, the bootstrap variance of the difference of means is
     v_a (k_a-1)/k_a + v_b (k_b-1)/k_b where the unbiased one is v_a + v_b, so
 
@@ -174,7 +174,7 @@ def _index_dtype(n):
 
 def _bootstrap(x, k, u):
     """Bootstrap means and medians (cb, B) of the cells' sorted survivors x (cb, n) (+inf padded),
-    k (cb,) survivors each, from uniforms u (cb, n, B) (S3).
+    k (cb,) survivors each, from uniforms u (cb, n, B) (C3).
 
     Resample r draws indices j_p = floor(u_p k) for p < k (the p >= k get the dummy n). With the
     survivors sorted, the cumulative counts c_i = #{p : j_p <= i} give both statistics without
@@ -233,15 +233,15 @@ def reduce_replicates(values, ok, *, resamples=DEFAULT_RESAMPLES, seed=0, level=
     """Per-cell reductions of replicates ``values`` (..., n) where ``ok`` (..., n) is True.
 
     Returns arrays of shape ``values.shape[:-1]``, keyed by :data:`REDUCTIONS`: ``n_ok`` (int64),
-    ``survival`` = n_ok / n, ``mean``, ``median``, ``std`` (ddof 1) of the survivors (S1), and
+    ``survival`` = n_ok / n, ``mean``, ``median``, ``std`` (ddof 1) of the survivors (C1), and
     the bootstrap intervals ``mean_lo, mean_hi, median_lo, median_hi`` at ``level`` from
     ``resamples`` resamples of each cell's survivors: the expanded percentile bootstrap of
-    Hesterberg (2015), alpha'/2 = Phi(-sqrt(k/(k-1)) t_{k-1,1-alpha/2}) (S2); ``expand=False``
+    Hesterberg (2015), alpha'/2 = Phi(-sqrt(k/(k-1)) t_{k-1,1-alpha/2}) (C2); ``expand=False``
     gives the plain percentile interval. Where n_ok == 0 every statistic is NaN (survival 0);
     where n_ok == 1 mean and median are the value, std and the intervals NaN.
 
     Deterministic for a ``seed``; the draws are made block by block from one generator in cell
-    order (S3), so ``block_bytes`` (the bound of the memory one block of cells holds) does not
+    order (C3), so ``block_bytes`` (the bound of the memory one block of cells holds) does not
     change the result."""
     resamples, level = _check_args(resamples, level)
     lead, x, k = _cells(values, ok)
@@ -378,7 +378,7 @@ def _compare_cell_bytes(n_a, n_b, resamples):
 def compare_maps(a, a_ok, b, b_ok, *, stat="mean", resamples=DEFAULT_RESAMPLES, seed=0,
                  level=DEFAULT_LEVEL, fdr=True, block_bytes=1 << 27,
                  expand=True) -> dict[str, np.ndarray]:
-    """Compare two maps of the same cells, replicates on the last axis (n_a and n_b may differ).
+    """Compare two maps of the same cells (C4), replicates on the last axis (n_a and n_b may differ).
 
     Per cell (arrays of the shape of the cells):
 
@@ -401,7 +401,7 @@ def compare_maps(a, a_ok, b, b_ok, *, stat="mean", resamples=DEFAULT_RESAMPLES, 
     - ``n_ok_a``, ``n_ok_b``; and ``alpha``, a 0-d array.
 
     The bootstrap of a, that of b and the permutations draw from three streams spawned from
-    ``numpy.random.SeedSequence(seed)``, each consumed in cell order as in (S3): the result
+    ``numpy.random.SeedSequence(seed)``, each consumed in cell order as in (C3): the result
     does not depend on ``block_bytes``."""
     if stat not in STATS:
         raise ValueError(f"stat must be one of {STATS}, not {stat!r}")
