@@ -199,6 +199,10 @@ CASES = [
     ("study-rise-bad-walls", ["study", "rise", "--walls", "abc"], "--walls"),
     ("study-rise-unknown-option", ["study", "rise", "--bogus"], "unrecognized arguments"),
     ("study-biped-no-output", ["study", "biped"], "-o/--out"),
+    ("study-rise-plot-txt", ["study", "rise", "--plot", "x.txt"], "not .txt"),
+    ("study-rise-spec-output", ["study", "rise", "-o", "tiny.toml"], "never overwritten"),
+    ("study-biped-png-txt", ["study", "biped", "-o", "b.h5", "--png", "x.txt"], "prefix of PNG"),
+    ("study-rhex-png-output", ["study", "rhex", "-o", "x.png"], "not .png"),
     # check
     ("check-missing", ["check", "missing.toml"], "missing.toml: no such spec file"),
     ("check-missing-in-folder", ["check", "adir/missing.toml"], "spec file not found"),

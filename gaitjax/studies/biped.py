@@ -530,6 +530,16 @@ def check_args(a) -> None:
     folder = os.path.dirname(os.path.abspath(a.out))
     if not os.path.isdir(folder):
         raise UserError(f"{a.out}: no such directory {folder}")
+    from gaitjax import preflight
+
+    preflight.results_output(a.out, option="-o")
+    if a.png is not None:  # a prefix: its figures are PNG files beside it
+        if os.path.splitext(a.png)[1].lower() not in ("", ".png"):
+            raise UserError(f"--png {a.png}: a prefix of PNG figures (e.g. out/biped), not a "
+                            f"{os.path.splitext(a.png)[1]} file")
+        pdir = os.path.dirname(os.path.abspath(a.png))
+        if not os.path.isdir(pdir):
+            raise UserError(f"--png {a.png}: no such directory {pdir}")
 
 
 def main(argv=None, prog: str = "gaitjax study biped") -> int:

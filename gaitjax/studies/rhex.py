@@ -435,6 +435,9 @@ def main(argv=None, prog: str = "gaitjax study rhex") -> int:
         folder = os.path.dirname(os.path.abspath(a.output))
         if not os.path.isdir(folder):
             raise UserError(f"{a.output}: no such directory {folder}")
+        from gaitjax import preflight
+
+        preflight.results_output(a.output, option="-o")  # checked before anything is computed
         from gaitjax.runtime import setup
         from gaitjax.store import netcdf
         from gaitjax.studies.intervals import info as ci_info

@@ -684,8 +684,17 @@ def main(argv=None, prog: str = "gaitjax study rise") -> int:
         print(f"gaitjax: error: need --trials >= 1 and 0 < --settle < --duration, got {a.trials}, {a.settle:g}, "
               f"{a.duration:g}", file=sys.stderr)
         return 2
+    from gaitjax import preflight
     from gaitjax.runtime import setup
 
+    try:  # the outputs are checked before anything is computed
+        preflight.results_output(a.output, option="-o")
+        if a.plot:
+            preflight.plot_file(a.plot, "force-profile figure", option="--plot",
+                                others=(("-o", a.output),))
+    except UserError as e:
+        print(f"gaitjax: error: {e}", file=sys.stderr)
+        return 2
     setup()  # as the gaitjax command does: quiet logs, GAITJAX_CACHE (default ~/.cache/gaitjax)
     try:
         res = run(trials=a.trials, duration=a.duration, settle=a.settle, seed=a.seed, walls_deg=walls,
