@@ -7,7 +7,7 @@
 #   PHASE=cmaes : CMA-ES on the replicate-mean cost (sweeps/minitaur_refined_cmaes_replicates.toml)
 #                 at n = $NS replicates per sample with the same rollouts per run (2400), 10 runs
 #                 per symmetry each; every run's best re-evaluated on 32 fresh rollouts
-# env: OUT (results), SITE=/tmp/site, NS="1 2 4 8". Logs: $OUT/<phase>.log.
+# env: OUT (results), SITE=/tmp/site, NS="1 2 4 8", SEEDS="0 1". Logs: $OUT/<phase>.log.
 set -u
 cd "$(dirname "$0")/.." || exit 1
 OUT=${OUT:-/tmp/rep_out}; SITE=${SITE:-/tmp/site}; PHASE=${PHASE:-grid}; NS=${NS:-1 2 4 8}
@@ -24,11 +24,12 @@ nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv 2>&1 | tee 
 python3 -c "import jax, jaxlib, mujoco, numpy; print('jax', jax.__version__, 'jaxlib', jaxlib.__version__, 'mujoco', mujoco.__version__, 'numpy', numpy.__version__, jax.devices())" 2>&1 | grep -v -i warp | tee -a "$LOG"
 G="python3 -m gaitjax.cli"
 t() { local t0=$(date +%s.%N); "$@" 2>&1 | grep -v -i warp | tee -a "$LOG"; echo "== $(echo "$(date +%s.%N) - $t0" | bc) s: $*" | tee -a "$LOG"; }
+SEEDS=${SEEDS:-0 1}
 if [ "$PHASE" = grid ] || [ "$PHASE" = all ]; then
-  for s in 0 1; do
+  for s in $SEEDS; do
     t $G sweep sweeps/minitaur_refined_replicates.toml --seed $s -o "$OUT/refined_rep_s$s.h5" -q
   done
-  t $G compare "$OUT/refined_rep_s0.h5" "$OUT/refined_rep_s1.h5" -o "$OUT/refined_rep_s1_vs_s0.png"
+  [ -f "$OUT/refined_rep_s1.h5" ] && t $G compare "$OUT/refined_rep_s0.h5" "$OUT/refined_rep_s1.h5" -o "$OUT/refined_rep_s1_vs_s0.png"
   for st in mean survival ci; do
     t $G plot "$OUT/refined_rep_s0.h5" --stat $st -o "$OUT/refined_rep_s0_$st.png"
   done
