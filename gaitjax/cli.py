@@ -564,7 +564,8 @@ def cmd_check(a) -> int:
                                        _capacity(spec, len(spec.free))[0])
     else:
         work = preflight.sweep_size(spec)
-    for line in work.lines():
+    # a sweep's first line (its size) is the header's already
+    for line in work.lines()[0 if spec.is_optimization else 1:]:
         print(f"  {line}")
     warning = work.warning()
     if warning:
