@@ -282,19 +282,18 @@ def test_unfinished_files_are_reduced_on_the_fly_like_finished_ones(files, tmp_p
     np.testing.assert_allclose(b.lo, a.lo, rtol=1e-5)  # same resamples and seed
 
 
-def test_plot_stats_from_the_cli(files, tmp_path):
+def test_plot_stats_from_the_cli(files, tmp_path, capsys):
+    from gaitjax.cli import main
+
     path = files["plain"]
     for stat in ("mean", "median", "survival", "ci"):
         out = tmp_path / f"{stat}.png"
-        r = subprocess.run([sys.executable, "-m", "gaitjax.cli", "plot", str(path), "--metric",
-                            "height", "--stat", stat, "-o", str(out)], capture_output=True,
-                           text=True, cwd=REPO, timeout=120)
-        assert r.returncode == 0, r.stderr
+        assert main(["plot", str(path), "--metric", "height", "--stat", stat, "-o", str(out)]) == 0
         assert out.stat().st_size > 5000
-    r = subprocess.run([sys.executable, "-m", "gaitjax.cli", "plot", str(files["single"]),
-                        "--stat", "ci", "-o", str(tmp_path / "x.png")], capture_output=True,
-                       text=True, cwd=REPO, timeout=120)
-    assert r.returncode == 2 and "needs replicates" in r.stderr and "Traceback" not in r.stderr
+    capsys.readouterr()
+    assert main(["plot", str(files["single"]), "--stat", "ci", "-o", str(tmp_path / "x.png")]) == 2
+    err = capsys.readouterr().err
+    assert "needs replicates" in err and "Traceback" not in err and err.strip().count("\n") == 0
 
 
 def test_a_minimum_needs_enough_survivors(files):
@@ -310,24 +309,27 @@ def test_a_minimum_needs_enough_survivors(files):
         assert strict[0].value is None
 
 
-def test_compare_a_map_with_itself_finds_no_difference(files, tmp_path):
+def test_compare_a_map_with_itself_finds_no_difference(files, tmp_path, capsys):
+    from gaitjax.cli import main
     from gaitjax.compare import compare_files
 
     c = compare_files(files["plain"], files["plain"], "height", resamples=400)
     assert c.summary["better"] == 0 and c.summary["worse"] == 0
     assert np.all(c.cells["diff"][np.isfinite(c.cells["diff"])] == 0)
-    r = subprocess.run([sys.executable, "-m", "gaitjax.cli", "compare", str(files["plain"]),
-                        str(files["random"]), "--metric", "height", "--resamples", "400", "-o",
-                        str(tmp_path / "cmp.png")], capture_output=True, text=True, cwd=REPO,
-                       timeout=120)
-    assert r.returncode == 0, r.stderr
-    assert "indistinguishable" in r.stdout and (tmp_path / "cmp.png").stat().st_size > 5000
+    capsys.readouterr()
+    assert main(["compare", str(files["plain"]), str(files["random"]), "--metric", "height",
+                 "--resamples", "400", "-o", str(tmp_path / "cmp.png")]) == 0
+    assert "indistinguishable" in capsys.readouterr().out
+    assert (tmp_path / "cmp.png").stat().st_size > 5000
 
 
-def test_compare_refuses_single_draw_and_other_grids(files, tmp_path):
-    r = subprocess.run([sys.executable, "-m", "gaitjax.cli", "compare", str(files["single"]),
-                        str(files["plain"])], capture_output=True, text=True, cwd=REPO, timeout=120)
-    assert r.returncode == 2 and "one draw per cell" in r.stderr and "Traceback" not in r.stderr
+def test_compare_refuses_single_draw_files(files, capsys):
+    from gaitjax.cli import main
+
+    capsys.readouterr()
+    assert main(["compare", str(files["single"]), str(files["plain"])]) == 2
+    err = capsys.readouterr().err
+    assert "one draw per cell" in err and "Traceback" not in err
 
 
 def test_regions_carry_intervals_and_survival(files):
