@@ -6,9 +6,11 @@ cpu"``, ``"8 x NVIDIA H100 80GB HBM3"``) in ``rates.json`` in gaitjax's cache fo
 XLA's compile cache (:func:`gaitjax.runtime.user_cache_dir`: ~/.cache/gaitjax by default; with
 ``GAITJAX_CACHE=off`` nothing is stored or read). The rate is kept as simulated seconds per
 second, so a sweep of rollouts of another duration is estimated too: a rollout's cost is
-proportional to its number of physics steps. The last measurement of a (robot, devices) pair
-replaces the one before. An estimate is only as good as the batch it was measured at: a
-sweep of small chunks on a GPU runs far below the throughput of large ones.
+proportional to its number of physics steps. A new measurement of a (robot, devices) pair
+replaces the stored one unless it ran in smaller chunks: a batched rollout's throughput grows
+with the chunk (far below its steady rate for small chunks on a GPU, and on a CPU too), so a
+rate measured on a handful of rollouts would make every later estimate wrong by the same factor.
+The estimate names the chunk its rate was measured at.
 """
 
 from __future__ import annotations
@@ -90,7 +92,8 @@ def for_robot(robot: str) -> list[Rate]:
 def record(robot: str, devices: str, *, rollouts: int, seconds: float, duration: float,
            chunk: int, compile_s: float) -> Rate | None:
     """Store a measurement (``rollouts`` finished in ``seconds`` of running, compile
-    excluded). Never raises: the estimate is a convenience; returns what was stored."""
+    excluded), unless the stored one ran in larger chunks. Never raises: the estimate is a
+    convenience; returns the rate now stored."""
     if rollouts < 1 or not seconds > 0 or not duration > 0:
         return None
     p = path()
@@ -101,6 +104,9 @@ def record(robot: str, devices: str, *, rollouts: int, seconds: float, duration:
              compile_s=float(compile_s), measured=time.strftime("%Y-%m-%dT%H:%M:%S"))
     try:
         rates = _read()
+        old = _rate(rates.get(_key(robot, devices)))
+        if old is not None and old.chunk > r.chunk:  # a smaller batch says less of the rate
+            return old
         rates[_key(robot, devices)] = r.__dict__
         p.parent.mkdir(parents=True, exist_ok=True)
         tmp = p.with_name(f".{p.name}.{os.getpid()}")

@@ -132,6 +132,13 @@ def test_rates_are_stored_per_robot_and_devices_and_scale_with_duration(cache):
     assert got.seconds(100, 4.0) == pytest.approx(100.0)  # 4 s rollouts: half the rate
     assert rates.record("minitaur", "1 x cpu", rollouts=0, seconds=1, duration=2, chunk=1,
                         compile_s=0) is None  # nothing measured, nothing stored
+    # a sweep of smaller chunks says less of the steady rate: it never replaces a larger one
+    small = rates.record("minitaur", "1 x cpu", rollouts=12, seconds=12.0, duration=2.0,
+                         chunk=12, compile_s=5.0)
+    assert small == r and rates.lookup("minitaur", "1 x cpu") == r
+    big = rates.record("minitaur", "1 x cpu", rollouts=64, seconds=32.0, duration=2.0, chunk=64,
+                       compile_s=40.0)  # the same chunk: the newer measurement
+    assert rates.lookup("minitaur", "1 x cpu") == big
     size = preflight.sweep_size(parse(), devices="1 x cpu")  # 6 rollouts of 2 s at 2/s
     text = size.time_text()
     assert text.startswith("3 s on 1 x cpu (at 2 rollouts/s") and "compile (last 40 s)" in text
