@@ -49,6 +49,7 @@ from __future__ import annotations
 import math
 import sys
 import time
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -420,10 +421,10 @@ def replicate_objective(costs: np.ndarray, alive: np.ndarray, objective: str = "
     if objective == "quantile":
         return np.quantile(np.where(ok, c, np.inf), quantile, axis=-1, method="inverted_cdf")
     n_ok = ok.sum(-1)
-    with np.errstate(invalid="ignore", divide="ignore"):
+    with np.errstate(invalid="ignore", divide="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a row without survivors: inf below
         if objective == "median":
-            stat = np.nanmedian(np.where(ok, c, np.nan), axis=-1) if n_ok.all() else np.array(
-                [np.median(row[m]) if m.any() else np.inf for row, m in zip(c, ok)])
+            stat = np.nanmedian(np.where(ok, c, np.nan), axis=-1)
         else:
             stat = np.where(ok, c, 0.0).sum(-1) / n_ok
     surv = np.asarray(alive, bool).mean(-1)

@@ -619,14 +619,20 @@ def parse_spec(text: str, registry: Registry, path: str | None = None) -> Spec:
                 replicates=replicates, randomize=tuple(randomize))
 
 
-def _parse_replicates(table, fail) -> Replicates:
+def _with_defaults(table, name: str, defaults: Mapping, fail, not_a_table: str) -> dict:
+    """The ``[name]`` table's keys checked against ``defaults`` and filled from them."""
     if not isinstance(table, dict):
-        fail(f"'replicates' must be a table ([replicates] with n = ...), got {table!r}")
-    unknown = sorted(set(table) - set(REPLICATES_DEFAULTS))
+        fail(not_a_table)
+    unknown = sorted(set(table) - set(defaults))
     if unknown:
-        fail(f"[replicates]: unknown key{'s' if len(unknown) > 1 else ''} "
-             f"{', '.join(map(repr, unknown))} (valid: {', '.join(REPLICATES_DEFAULTS)})")
-    v = {**REPLICATES_DEFAULTS, **table}
+        fail(f"[{name}]: unknown key{'s' if len(unknown) > 1 else ''} "
+             f"{', '.join(map(repr, unknown))} (valid: {', '.join(defaults)})")
+    return {**defaults, **table}
+
+
+def _parse_replicates(table, fail) -> Replicates:
+    v = _with_defaults(table, "replicates", REPLICATES_DEFAULTS, fail,
+                       f"'replicates' must be a table ([replicates] with n = ...), got {table!r}")
 
     def integer(key, lo, hi):
         x = v[key]
@@ -647,7 +653,8 @@ def _parse_randomize(table, params: ParamSet, fail) -> list[Randomized]:
     if not isinstance(table, dict):
         fail(f"'randomize' must be a table of parameter distributions, got {table!r}")
     out = []
-    flat = _flatten_dists(table)
+    # a one-key table naming a distribution ({normal = [...]}) is a value, not a nesting
+    flat = _flatten_table(table, is_value=lambda v: len(v) == 1 and next(iter(v)) in DISTRIBUTIONS)
     for name in sorted(flat):
         raw = flat[name]
         parent, _, leaf = name.rpartition(".")
@@ -702,16 +709,7 @@ def _parse_randomize(table, params: ParamSet, fail) -> list[Randomized]:
     return out
 
 
-def _flatten_dists(table: Mapping, prefix: str = "") -> dict[str, Any]:
-    """Like :func:`_flatten_table`, but a one-key table naming a distribution is a value."""
-    out: dict[str, Any] = {}
-    for k, v in table.items():
-        key = f"{prefix}{k}"
-        if isinstance(v, dict) and not (len(v) == 1 and next(iter(v)) in DISTRIBUTIONS):
-            out.update(_flatten_dists(v, key + "."))
-        else:
-            out[key] = v
-    return out
+
 
 
 def _check_seed(seed, what: str, fail) -> int:
@@ -788,13 +786,8 @@ def _parse_free(entries, params: ParamSet, fail) -> list[Free]:
 def _parse_optimize(table, params: ParamSet, fail) -> Optimize:
     from gaitjax.metrics import METRICS
 
-    if not isinstance(table, dict):
-        fail(f"'optimize' must be a table, got {table!r}")
-    unknown = sorted(set(table) - set(OPTIMIZE_DEFAULTS))
-    if unknown:
-        fail(f"[optimize]: unknown key{'s' if len(unknown) > 1 else ''} "
-             f"{', '.join(map(repr, unknown))} (valid: {', '.join(OPTIMIZE_DEFAULTS)})")
-    v = {**OPTIMIZE_DEFAULTS, **table}
+    v = _with_defaults(table, "optimize", OPTIMIZE_DEFAULTS, fail,
+                       f"'optimize' must be a table, got {table!r}")
     if v["method"] not in METHODS:
         fail(f"[optimize]: unknown method {v['method']!r} (valid: {', '.join(METHODS)})")
     floats = [m.name for m in METRICS if m.kind == "float"]
@@ -880,13 +873,14 @@ def _positive_seconds(v, key: str, fail) -> float:
     return s
 
 
-def _flatten_table(table: Mapping, prefix: str = "") -> dict[str, Any]:
-    """``{"servo": {"kp": 6}}`` (nested TOML tables / dotted keys) -> ``{"servo.kp": 6}``."""
+def _flatten_table(table: Mapping, prefix: str = "", is_value=lambda v: False) -> dict[str, Any]:
+    """``{"servo": {"kp": 6}}`` (nested TOML tables / dotted keys) -> ``{"servo.kp": 6}``; a
+    table for which ``is_value`` holds is kept as a value."""
     out: dict[str, Any] = {}
     for k, v in table.items():
         key = f"{prefix}{k}"
-        if isinstance(v, dict):
-            out.update(_flatten_table(v, key + "."))
+        if isinstance(v, dict) and not is_value(v):
+            out.update(_flatten_table(v, key + ".", is_value))
         else:
             out[key] = v
     return out
