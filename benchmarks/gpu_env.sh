@@ -2,9 +2,11 @@
 # installed into $SITE, PYTHONPATH, the card and versions into $LOG, G (the gaitjax command) and
 # t (run a command, log its output and its wall time).
 export PYTHONUNBUFFERED=1 TF_CPP_MIN_LOG_LEVEL=2
-if ls .whl/*.whl >/dev/null 2>&1; then
+# (once per machine: a marker in $SITE lets two scripts started side by side share one install)
+if ls .whl/*.whl >/dev/null 2>&1 && [ ! -f "$SITE/.gaitjax_wheels" ]; then
   python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade --target "$SITE" \
     .whl/*.whl 2>&1 | grep -v "Running pip as the 'root' user" | tee -a "$LOG"
+  touch "$SITE/.gaitjax_wheels"
 fi
 export PYTHONPATH=$SITE:$PWD
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv 2>&1 | tee -a "$LOG"

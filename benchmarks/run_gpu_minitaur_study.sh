@@ -19,6 +19,9 @@
 #   max_evals = $TOTAL_EVALS / n samples a symmetry (the same rollouts a run at every n), popsize
 #   $POP if given, reported against the grid file $GRID (carried) and, with REEVAL=1 (default),
 #   against its panel minima re-evaluated on 32 fresh rollouts (a sweep of 256 rollouts, run first).
+#   Without GRID the runs alone (report them later with PHASE=grid, or on any machine).
+# PHASE=grid: the refined study with the shipped spec at seed 0, its panel minima re-evaluated on
+#   32 fresh rollouts, and, with CMAES (CMA-ES files of PHASE=cmaes, carried), the report of them.
 # PHASE=maps: steps 3-4 with the shipped specs (their [fixed] values as calibrated), no calibration.
 # PHASE=sensitivity: each calibrated parameter of $CAL (a refined spec with the chosen values,
 #   e.g. one written by PHASE=study) at x0.8 and x1.2 on the refined study at 2 x 32 x 32 x 4,
@@ -133,10 +136,10 @@ if [ "$PHASE" = maps ]; then  # the shipped (calibrated) specs, no calibration: 
   fi
 fi
 if [ "$PHASE" = cmaes ]; then  # CMA-ES with the shipped (calibrated) spec at each n of $NS, against grid $GRID
-  GRID=${GRID:?GRID: the refined study file of PHASE=core or maps, carried}
+  GRID=${GRID:-}
   # the grid minima re-evaluated on 32 fresh rollouts (the grid's own replicates flatter its best)
   REF=""
-  if [ "${REEVAL:-1}" = 1 ]; then
+  if [ -n "$GRID" ] && [ "${REEVAL:-1}" = 1 ]; then
     t python3 benchmarks/cmaes_replicates_report.py "$GRID" --reference-spec "$REFSPEC" -o "$W/reference.toml"
     t timeout $(($(left) - 10)) $G sweep "$W/reference.toml" -o "$OUT/reference.h5" -q
     [ -f "$OUT/reference.h5" ] && REF="--reference $OUT/reference.h5"
@@ -148,7 +151,18 @@ if [ "$PHASE" = cmaes ]; then  # CMA-ES with the shipped (calibrated) spec at ea
       "${CMASPEC:-sweeps/minitaur_refined_cmaes_replicates.toml}" > "$W/cmaes_n$n.toml"
     t timeout -k 5 $(($(left) - 15)) $G optimize "$W/cmaes_n$n.toml" -o "$OUT/cmaes_n$n.h5" -q
   done
-  t python3 benchmarks/cmaes_replicates_report.py "$GRID" "$OUT"/cmaes_n*.h5 $REF --json "$W/cmaes_report.json"
+  [ -n "$GRID" ] && t python3 benchmarks/cmaes_replicates_report.py "$GRID" "$OUT"/cmaes_n*.h5 $REF \
+    --json "$W/cmaes_report.json"
+  pack
+fi
+if [ "$PHASE" = grid ]; then  # the refined grid at seed 0, its minima re-evaluated, CMA-ES files $CMAES reported
+  t timeout $(($(left) - 10)) $G sweep "$REFSPEC" -o "$OUT/refined.h5" -q
+  t $S table --refined "$OUT/refined.h5" --json "$W/table_refined.json"
+  t python3 benchmarks/cmaes_replicates_report.py "$OUT/refined.h5" --reference-spec "$REFSPEC" -o "$W/reference.toml"
+  t timeout $(($(left) - 10)) $G sweep "$W/reference.toml" -o "$OUT/reference.h5" -q
+  # shellcheck disable=SC2086
+  [ -n "${CMAES:-}" ] && t python3 benchmarks/cmaes_replicates_report.py "$OUT/refined.h5" $CMAES \
+    --reference "$OUT/reference.h5" --json "$W/cmaes_report.json"
   pack
 fi
 if [ "$PHASE" = sensitivity ]; then

@@ -9,7 +9,9 @@
 # bests are still re-evaluated and stored), and MAXE, if set, overrides max_evals. Nothing is
 # started once fewer than the seconds it needs are left of $BUDGET.
 # env: OUT (results), SITE=/tmp/site, BUDGET=550, OPT_T=120, REPS=32, MAXE, SUF (_cpu: the CPU-sized
-# specs, to try the script small). Logs: $OUT/table1.log.
+# specs, to try the script small), CRITERIA ("fe fs": the optimisations to run), FE_AFTER /
+# FS_AFTER (an optimisation file of an earlier call, carried: used as is, not rerun),
+# STUDY=1 (0: the optimisations alone). Logs: $OUT/table1.log.
 set -u
 cd "$(dirname "$0")/.." || exit 1
 OUT=${OUT:-/tmp/rhex_table1_out}; SITE=${SITE:-/tmp/site}
@@ -23,7 +25,9 @@ left() { echo $((BUDGET - $(date +%s) + T0)); }
 # an optimisation needs its compile (~60 s), $OPT_T s of descents and the re-evaluation; the study ~90 s
 NEED_OPT=$((OPT_T + 100)); NEED_STUDY=90
 AFTER=""
-for c in fe fs; do
+[ -n "${FE_AFTER:-}" ] && AFTER="$AFTER --fe-after $FE_AFTER"
+[ -n "${FS_AFTER:-}" ] && AFTER="$AFTER --fs-after $FS_AFTER"
+for c in ${CRITERIA:-fe fs}; do
   # the timeout goes into a copy of the spec (it is part of what the results file records)
   sed "s/^\[optimize\]\$/[optimize]\ntimeout = $OPT_T/" "sweeps/rhex_walk_$c$SUF.toml" > "$W/rhex_walk_$c.toml"
   if [ "$(left)" -lt $((NEED_OPT + NEED_STUDY)) ]; then
@@ -32,6 +36,7 @@ for c in fe fs; do
   t $G optimize "$W/rhex_walk_$c.toml" -o "$OUT/rhex_walk_$c.h5" -q ${MAXE:+--max-evals $MAXE}
   [ -f "$OUT/rhex_walk_$c.h5" ] && AFTER="$AFTER --$c-after $OUT/rhex_walk_$c.h5"
 done
+[ "${STUDY:-1}" = 1 ] || exit 0
 if [ "$(left)" -lt "$NEED_STUDY" ]; then
   echo "== skipped the study: $(left) s left of $BUDGET" | tee -a "$LOG"; exit 0
 fi
