@@ -145,6 +145,23 @@ def diff_scale(diff, q: float = 98.0) -> tuple[float, float]:
     return float(np.percentile(a, q)), float(a.max())
 
 
+def diff_norm(diff, heavy: float = 20.0):
+    """The colour normalisation of the comparison figure: linear over +-span (:func:`diff_scale`)
+    when the differences are of one size; symmetric-logarithmic, linear within +-the median
+    |B - A| and logarithmic out to +-span, when span exceeds ``heavy`` times that median (a CoT
+    map near the edge of stability, where a few cells differ by thousands and most by tenths:
+    on a linear scale of +-span those would all look alike). Returns (norm, "linear" | "symlog")."""
+    from matplotlib import colors as mcolors
+
+    span, _ = diff_scale(diff)
+    a = np.abs(np.asarray(diff, np.float64))
+    a = a[np.isfinite(a) & (a > 0)]
+    mid = float(np.median(a)) if a.size else 0.0
+    if span > 0 and mid > 0 and span > heavy * mid:
+        return mcolors.SymLogNorm(linthresh=mid, linscale=1.0, vmin=-span, vmax=span, base=10), "symlog"
+    return mcolors.TwoSlopeNorm(vcenter=0.0, vmin=-span or -1.0, vmax=span or 1.0), "linear"
+
+
 def compare_figure(c: Comparison, x: str | None = None, y: str | None = None):
     """Difference B - A per panel, indistinguishable cells greyed, verdicts outlined."""
     import math
@@ -160,7 +177,7 @@ def compare_figure(c: Comparison, x: str | None = None, y: str | None = None):
     verdict = np.asarray(c.cells["verdict"])
     fin = np.isfinite(diff)
     span, full = diff_scale(diff)
-    norm = mcolors.TwoSlopeNorm(vcenter=0.0, vmin=-span or -1.0, vmax=span or 1.0)
+    norm, scale = diff_norm(diff)
     panels = panels_of(d, others)
     n = len(panels)
     ncols = min(n, 4)
@@ -220,7 +237,7 @@ def compare_figure(c: Comparison, x: str | None = None, y: str | None = None):
     if mesh is not None:
         cb = fig.colorbar(mesh, ax=axs.ravel().tolist(), shrink=0.9,
                           extend="both" if full > span else "neither")
-        cb.set_label(f"{c.metric} {c.stat}: B - A")
+        cb.set_label(f"{c.metric} {c.stat}: B - A" + (" (symmetric log)" if scale == "symlog" else ""))
         fig.legend(handles=[Patch(facecolor="#dddddd", label="indistinguishable (faded)"),
                             Patch(facecolor=UNTESTABLE_COLOR,
                                   label="untestable (< 2 survivors in A or B)"),
@@ -232,4 +249,4 @@ def compare_figure(c: Comparison, x: str | None = None, y: str | None = None):
     return fig
 
 
-__all__ = ["Comparison", "compare_figure", "compare_files", "diff_scale"]
+__all__ = ["Comparison", "compare_figure", "compare_files", "diff_norm", "diff_scale"]

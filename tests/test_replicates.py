@@ -336,6 +336,32 @@ def test_compare_figure_scale_follows_the_bulk_not_one_outlier():
     assert diff_scale(np.full(4, np.nan)) == (1.0, 1.0)
 
 
+def test_compare_figure_goes_logarithmic_only_for_heavy_tails():
+    """Differences of one size keep a linear scale; a map whose 2 % largest differences are
+    thousands of times its median (cells at the edge of stability) gets a symmetric-log scale
+    whose linear part is the median difference, so both the bulk and the tail stay visible."""
+    from matplotlib import colors as mcolors
+
+    from gaitjax.compare import diff_norm
+
+    rng = np.random.default_rng(1)
+    bulk = rng.normal(0.0, 0.3, size=(64, 64))
+    norm, scale = diff_norm(bulk)
+    assert scale == "linear" and isinstance(norm, mcolors.TwoSlopeNorm)
+    heavy = bulk.copy()
+    tail = rng.random(bulk.shape) < 0.04
+    heavy[tail] = rng.choice([-1.0, 1.0], tail.sum()) * rng.uniform(500, 2000, tail.sum())
+    norm, scale = diff_norm(heavy)
+    assert scale == "symlog" and isinstance(norm, mcolors.SymLogNorm)
+    med = float(np.median(np.abs(heavy)))
+    assert norm.linthresh == pytest.approx(med)
+    # the bulk spreads over the colour range instead of collapsing onto its centre
+    spread = np.ptp(norm(np.percentile(bulk, [5, 95])))
+    assert spread > 0.2
+    lin, _ = diff_norm(np.where(tail, 0.0, bulk) + 0.0)
+    assert np.ptp(lin(np.percentile(bulk, [5, 95]))) > 0.2
+
+
 def test_compare_refuses_single_draw_files(files, capsys):
     from gaitjax.cli import main
 
