@@ -355,3 +355,83 @@ def test_a_round_is_one_batch_of_every_runs_population_and_its_replicates():
     assert round_batch(3, 5, 1, 32768) == 16
     assert round_batch(20, 16, 4, 512) == 512
     assert round_batch(0, 16, 4, 32768) == 64
+
+
+class _NoisyBowl:
+    """A stand-in for the batch evaluator: CoT = 2 + 8 |period - 0.3| / 0.7 plus Gaussian noise
+    of sd 0.3, every rollout surviving; it records the keys of each call."""
+
+    n_devices = 1
+
+    def __init__(self):
+        self.calls = []
+        self.rng = np.random.default_rng(11)
+
+    def rows(self, flat, keys):
+        return flat, np.asarray(keys)
+
+    def evaluate(self, rows, per_device):
+        from types import SimpleNamespace
+
+        flat, keys = rows
+        self.calls.append(keys)
+        p = np.asarray(flat["ellipse.period"], np.float64)
+        cot = 2.0 + 8.0 * np.abs(p - 0.3) / 0.7 + self.rng.normal(0.0, 0.3, p.shape)
+        return SimpleNamespace(metrics={"cot": cot, "failed": np.zeros(p.shape)}, evaluated=len(p))
+
+
+def _lucky_run(spec):
+    """One run whose archive holds a lucky draw at a poor gait (period 0.9 s, true CoT 8.9,
+    drawn 1.0) and a good gait drawn as it is (0.3 s, true 2.0, drawn 2.5)."""
+    from gaitjax.optimize.run import _Point
+    from gaitjax.optimize.run import PointResult
+
+    pt = _Point(0, "ellipse.symmetry=antisymmetric", {**spec.fixed, "ellipse.symmetry": 1.0}, 0)
+    X = np.array([[0.9, 3.0], [0.3, 3.0], [0.6, 3.0], [0.3, 3.0]])
+    costs = np.array([1.0, 2.5, 6.0, 2.5])
+    pt.add(0, 0, X, costs, {"cot": costs})
+    pr = PointResult(0, pt.label, X[0], 1.0, 4, 1, (), {"cot": 1.0})
+    return pt, pr
+
+
+@pytest.mark.parametrize("select", [1, 3])
+def test_select_chooses_each_runs_best_by_re_evaluation_and_reports_on_fresh_rollouts(select):
+    """With select = 1 the run's best sample is the lucky draw and its re-evaluation shows it
+    (about 8.9); with select = 3 the three best distinct samples (the duplicate 0.3 s row counted
+    once) are re-evaluated, the good gait chosen, and re-evaluated again on rollouts of another
+    stream, so the report is not the minimum of the selection's draws."""
+    from gaitjax.optimize.run import reeval_seed, reevaluate_best
+
+    spec = parse_spec(spec_text(optimize=f"reevaluate = 16\nselect = {select}\n"), REGISTRY, path="o.toml")
+    assert spec.optimize.select == select
+    pt, pr = _lucky_run(spec)
+    bev = _NoisyBowl()
+    counters = {"reevaluated": 0, "evaluated": 0}
+    reevaluate_best(spec, bev, [(pt, [(0, None)], pr)], list(spec.free_names), 64, counters)
+    run = pr.runs[0]
+    if select == 1:
+        assert len(bev.calls) == 1 and counters["reevaluated"] == 16
+        assert run["x"][0] == pytest.approx(0.9) and run["reeval"]["mean"] > 7.0
+    else:
+        assert len(bev.calls) == 2 and counters["reevaluated"] == 3 * 16 + 16
+        assert run["x"][0] == pytest.approx(0.3) and run["reeval"]["mean"] < 2.6
+        assert run["cost"] == pytest.approx(2.5)  # the chosen sample's own cost, not the lucky 1.0
+        # the report's rollouts are another stream than the selection's
+        assert reeval_seed(spec.seed, 1) != reeval_seed(spec.seed)
+        assert not np.array_equal(bev.calls[0][: 16], bev.calls[1])
+    assert run["reeval"]["mean_lo"] <= run["reeval"]["mean"] <= run["reeval"]["mean_hi"]
+    np.testing.assert_allclose(pr.x, run["x"])
+
+
+def test_select_needs_a_re_evaluation_and_is_an_integer_of_one_or_more(tmp_path, capsys):
+    for bad, msg in (("select = 0", "'select' must be an integer > 0"),
+                     ("select = 2\nreevaluate = 0", "needs 'reevaluate' > 0"),
+                     ("select = 1.5", "'select' must be an integer")):
+        p = tmp_path / "o.toml"
+        p.write_text(spec_text(optimize=bad + "\n"))
+        assert main(["optimize", str(p), "-o", str(tmp_path / "o.h5")]) == 2
+        err = capsys.readouterr().err
+        assert msg in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+    # a spec without it keeps the content (and hash) it had
+    plain = parse_spec(spec_text(), REGISTRY, path="o.toml")
+    assert "select" not in plain.content()["optimize"]

@@ -533,25 +533,83 @@ def candidate_costs(costs: np.ndarray, repeats: int) -> np.ndarray:
     return np.repeat(mean, repeats)
 
 
-def reeval_seed(seed: int) -> int:
-    """The seed of the re-evaluation rollouts: a stream no sample of the run used."""
-    return int(np.random.SeedSequence([int(seed), 0x5EED]).generate_state(1)[0] % 2**31)
+def reeval_seed(seed: int, stage: int = 0) -> int:
+    """The seed of the re-evaluation rollouts: a stream no sample of the run used (``stage`` 1:
+    the report stream after a selection among several candidates, ``[optimize] select``)."""
+    words = [int(seed), 0x5EED] + ([int(stage)] if stage else [])
+    return int(np.random.SeedSequence(words).generate_state(1)[0] % 2**31)
 
 
-def reevaluate_best(spec: Spec, bev, finished, names, per_device: int, counters) -> None:
-    """Re-evaluate each independent run's best sample (for Nelder-Mead the best candidate by its
-    trials' mean, :func:`candidate_costs`) on ``[optimize] reevaluate`` fresh rollouts (one batch for every run of every point) and fill ``pr.runs``; each point reports
-    the run whose best re-evaluates lowest (``pr.x``, ``pr.reeval``), never a lucky draw.
+def top_rows(costs: np.ndarray, X: np.ndarray, k: int) -> list[int]:
+    """The rows of the ``k`` lowest finite costs with distinct parameters (a CMA-ES archive can
+    hold one point twice), lowest first; fewer where fewer are finite."""
+    c = np.asarray(costs, dtype=np.float64)
+    out: list[int] = []
+    for r in np.argsort(np.where(np.isfinite(c), c, np.inf), kind="stable"):
+        if not np.isfinite(c[r]) or len(out) == k:
+            break
+        if not any(np.array_equal(X[r], X[q]) for q in out):
+            out.append(int(r))
+    return out
 
-    ``finished``: ``[(point, its runs [(instance, RunResult)], PointResult)]``.
-    """
+
+def _reevaluate(spec: Spec, bev, jobs, names, per_device: int, counters, seed: int):
+    """Evaluate each ``(point, run index, slot, x)`` of ``jobs`` on ``[optimize] reevaluate``
+    fresh rollouts of stream ``seed`` (one batch for all); returns ``(reduced, survival,
+    score)``: per job the reductions of :func:`gaitjax.stats.reduce_replicates`, the surviving
+    fraction and the selection score, mean x (1 + survival_penalty x fraction failed)."""
     from gaitjax import stats
     from gaitjax.rollout import rollout_keys
     from gaitjax.sweep.grid import draws
 
     R = spec.optimize.reevaluate
     K = spec.optimize.instances
-    cands = []  # (point, pr, instance, x, cost)
+    S = spec.optimize.select
+    m = len(jobs)
+    base_names = list(jobs[0][0].base)
+    flat = {name: np.concatenate([np.full(R, pt.base[name]) for pt, *_ in jobs])
+            for name in base_names}
+    for j, name in enumerate(names):
+        flat[name] = np.repeat([x[j] for *_, x in jobs], R)
+    # fresh rollouts numbered by (point, run, candidate slot, rollout): with one candidate a run
+    # (select = 1) the numbering of the files written before selection existed
+    runs = np.concatenate([((pt.index * K + i) * S + slot) * R + np.arange(R)
+                           for pt, i, slot, _ in jobs])
+    flat.update(draws(spec.randomize, seed, runs))
+    done = bev.evaluate(bev.rows(flat, rollout_keys(seed, runs)), per_device)
+    counters["reevaluated"] += m * R
+    counters["evaluated"] += done.evaluated
+    cost = np.asarray(done.metrics[spec.optimize.metric], np.float64).reshape(m, R)
+    alive = (np.asarray(done.metrics["failed"]).reshape(m, R) == 0
+             if "failed" in done.metrics else np.ones((m, R), bool))
+    ok = alive & np.isfinite(cost)
+    level = spec.replicates.level if spec.replicates is not None else 0.95
+    resamples = spec.replicates.resamples if spec.replicates is not None else 2000
+    red = stats.reduce_replicates(np.where(ok, cost, 0.0), ok, resamples=resamples, seed=seed,
+                                  level=level)
+    survival = alive.mean(axis=1)
+    score = red["mean"] * (1.0 + spec.optimize.survival_penalty * (1.0 - survival))
+    return red, survival, np.where(np.isfinite(score), score, np.inf)
+
+
+def reevaluate_best(spec: Spec, bev, finished, names, per_device: int, counters) -> None:
+    """Re-evaluate each independent run's best sample (for Nelder-Mead the best candidate by its
+    trials' mean, :func:`candidate_costs`) on ``[optimize] reevaluate`` fresh rollouts (one
+    batch for every run of every point) and fill ``pr.runs``; each point reports the run whose
+    best re-evaluates lowest (``pr.x``, ``pr.reeval``), never a lucky draw.
+
+    With ``[optimize] select = k > 1`` a run's best is chosen, not assumed: its ``k`` best
+    distinct samples are re-evaluated (one stream), the lowest score (mean x (1 +
+    survival_penalty x fraction failed)) is the run's best, and that one is re-evaluated again
+    on rollouts of another stream for the interval reported, so that the report is not the
+    lowest of ``k`` noisy re-evaluations.
+
+    ``finished``: ``[(point, its runs [(instance, RunResult)], PointResult)]``.
+    """
+    R = spec.optimize.reevaluate
+    S = spec.optimize.select
+    cands = []  # (point, pr, instance, run) for every run with a finite sample
+    pools = []  # per entry of cands: [(row's x, its cost, its metrics)] of its top S samples
     for pt, mine, pr in finished:
         for i, _ in mine:
             segs = pt.of_run(i)
@@ -560,48 +618,40 @@ def reevaluate_best(spec: Spec, bev, finished, names, per_device: int, counters)
             X = np.concatenate([sg[2] for sg in segs])
             c = np.concatenate([sg[3] for sg in segs])
             c = candidate_costs(c, spec.optimize.repeats if spec.optimize.method == "nelder-mead" else 1)
-            ib = _best_row(c)
-            mets = ({k: np.concatenate([sg[4][k] for sg in segs])[ib] for k in segs[0][4]}
-                    if ib is not None else {})
-            pr.runs.append({"x": X[ib] if ib is not None else np.full(len(names), np.nan),
-                            "cost": float(c[ib]) if ib is not None else math.inf,
-                            "reeval": {}, "metrics": mets})
-            if ib is not None:
+            rows = top_rows(c, X, S if R > 0 else 1)
+            pool = [(X[r], float(c[r]), {k: np.concatenate([sg[4][k] for sg in segs])[r]
+                                         for k in segs[0][4]}) for r in rows]
+            if pool:
+                x, cost, mets = pool[0]
+            else:
+                x, cost, mets = np.full(len(names), np.nan), math.inf, {}
+            pr.runs.append({"x": x, "cost": cost, "reeval": {}, "metrics": mets})
+            if pool:
                 cands.append((pt, pr, i, pr.runs[-1]))
+                pools.append(pool)
     if not cands or R <= 0:
         return
-    m = len(cands)
-    base_names = list(cands[0][0].base)
-    flat = {name: np.concatenate([np.full(R, pt.base[name]) for pt, *_ in cands])
-            for name in base_names}
-    for j, name in enumerate(names):
-        flat[name] = np.repeat([run["x"][j] for *_, run in cands], R)
-    # fresh rollouts: another seed stream, numbered by (point, run, rollout)
-    runs = np.concatenate([(pt.index * K + i) * R + np.arange(R) for pt, _, i, _ in cands])
-    seed = reeval_seed(spec.seed)
-    flat.update(draws(spec.randomize, seed, runs))
-    done = bev.evaluate(bev.rows(flat, rollout_keys(seed, runs)), per_device)
-    counters["reevaluated"] += m * R
-    counters["evaluated"] += done.evaluated
-    metric = spec.optimize.metric
-    cost = np.asarray(done.metrics[metric], np.float64).reshape(m, R)
-    alive = (np.asarray(done.metrics["failed"]).reshape(m, R) == 0
-             if "failed" in done.metrics else np.ones((m, R), bool))
-    ok = alive & np.isfinite(cost)
-    level = spec.replicates.level if spec.replicates is not None else 0.95
-    resamples = spec.replicates.resamples if spec.replicates is not None else 2000
-    red = stats.reduce_replicates(np.where(ok, cost, 0.0), ok, resamples=resamples, seed=seed,
-                                  level=level)
+    keys = ("mean", "mean_lo", "mean_hi", "median", "median_lo", "median_hi")
+    if S > 1:  # the selection: every candidate of every run on the first stream
+        jobs = [(pt, i, slot, x) for (pt, _, i, _), pool in zip(cands, pools)
+                for slot, (x, _, _) in enumerate(pool)]
+        _, _, score = _reevaluate(spec, bev, jobs, names, per_device, counters, reeval_seed(spec.seed))
+        at = 0
+        for (pt, pr, i, run), pool in zip(cands, pools):
+            slot = int(np.argmin(score[at:at + len(pool)]))
+            at += len(pool)
+            run["x"], run["cost"], run["metrics"] = pool[slot][0], pool[slot][1], pool[slot][2]
+            run["selected_from"] = len(pool)
+    # the report: each run's (chosen) best on fresh rollouts
+    jobs = [(pt, i, 0, run["x"]) for pt, _, i, run in cands]
+    red, survival, score = _reevaluate(spec, bev, jobs, names, per_device, counters,
+                                       reeval_seed(spec.seed, stage=1 if S > 1 else 0))
     best: dict[int, tuple[float, int]] = {}
     for j, (pt, pr, i, run) in enumerate(cands):
-        r = {"n": float(R), "survival": float(alive[j].mean()),
-             **{k: float(red[k][j]) for k in ("mean", "mean_lo", "mean_hi", "median",
-                                               "median_lo", "median_hi")}}
-        run["reeval"] = r
-        score = r["mean"] * (1.0 + spec.optimize.survival_penalty * (1.0 - r["survival"]))
-        score = score if np.isfinite(score) else math.inf
-        if pt.index not in best or score < best[pt.index][0]:
-            best[pt.index] = (score, j)
+        run["reeval"] = {"n": float(R), "survival": float(survival[j]),
+                         **{k: float(red[k][j]) for k in keys}}
+        if pt.index not in best or score[j] < best[pt.index][0]:
+            best[pt.index] = (float(score[j]), j)
     for pidx, (_, j) in best.items():
         pt, pr, i, run = cands[j]
         pr.x, pr.cost, pr.reeval = np.asarray(run["x"]), float(run["cost"]), dict(run["reeval"])

@@ -67,6 +67,8 @@ left/right symmetry)::
     survival_penalty = 1.0
     reevaluate = 32            # the best of each point is re-evaluated on this many fresh
                                # rollouts and reported with its interval (0: not)
+    select = 1                 # > 1: each run's best is chosen among its `select` best samples
+                               # by a re-evaluation, then re-evaluated again for the report
     starts = "box"             # Nelder-Mead's instances: the first at init, the others uniform
                                # in the box; or "perturbed": every run at init plus a Gaussian
                                # of sd perturb x range, clipped to the box, tangles re-drawn
@@ -138,7 +140,7 @@ OPTIMIZE_DEFAULTS = {"method": "cmaes", "metric": "cot", "sigma0": 0.25, "max_ev
                      "popsize": 0, "restarts": "none", "repeats": 1, "timeout": 0.0,
                      "generations": 0, "restart_from": "init", "instances": 1,
                      "objective": "mean", "quantile": 0.75, "survival_penalty": 1.0,
-                     "reevaluate": 32, "starts": "box", "perturb": 0.1}
+                     "reevaluate": 32, "select": 1, "starts": "box", "perturb": 0.1}
 #: where the ``instances`` Nelder-Mead runs of a point start: "box" (the first at init, the others
 #: uniform in the box) or "perturbed" (every run at init perturbed, see gaitjax.optimize.run)
 STARTS = ("box", "perturbed")
@@ -148,7 +150,7 @@ OBJECTIVES = ("mean", "median", "quantile")
 #: ``[optimize]`` keys that only specs setting them (to other than the default) carry in their
 #: content, so that files of specs written before the keys existed keep their hash
 _OPTIONAL_OPTIMIZE = ("instances", "objective", "quantile", "survival_penalty", "reevaluate", "starts",
-                      "perturb")
+                      "perturb", "select")
 
 #: ``[replicates]`` keys and their defaults: rollouts per cell, bootstrap resamples of the
 #: per-cell intervals, and their confidence level (see :mod:`gaitjax.stats`)
@@ -274,6 +276,7 @@ class Optimize:
     quantile: float = 0.75
     survival_penalty: float = 1.0
     reevaluate: int = 32
+    select: int = 1
     starts: str = "box"
     perturb: float = 0.1
 
@@ -874,6 +877,10 @@ def _parse_optimize(table, params: ParamSet, fail) -> Optimize:
         fail(f"[optimize]: 'quantile' must lie in (0, 1), got {quantile:g}")
     penalty = number("survival_penalty", 0.0, strict=False)
     reevaluate = number("reevaluate", 0, integer=True, strict=False)
+    select = number("select", 0, integer=True)
+    if select > 1 and reevaluate == 0:
+        fail(f"[optimize]: 'select' = {select} chooses each run's best by re-evaluating it and needs "
+             "'reevaluate' > 0")
     if v["starts"] not in STARTS:
         fail(f"[optimize]: unknown starts {v['starts']!r} (valid: {', '.join(STARTS)})")
     if v["starts"] == "perturbed" and v["method"] != "nelder-mead":
@@ -892,7 +899,7 @@ def _parse_optimize(table, params: ParamSet, fail) -> Optimize:
                     generations=number("generations", 0, integer=True, strict=False),
                     restart_from=v["restart_from"], instances=instances,
                     objective=v["objective"], quantile=quantile, survival_penalty=penalty,
-                    reevaluate=reevaluate, starts=v["starts"], perturb=perturb)
+                    reevaluate=reevaluate, select=select, starts=v["starts"], perturb=perturb)
 
 
 def _robot(doc: dict, valid: list[str], path: str | None, fail) -> str:
