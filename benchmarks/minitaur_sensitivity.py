@@ -23,7 +23,7 @@ import sys
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
-from gaitjax.studies.minitaur import apply_values  # noqa: E402
+from gaitjax.studies.minitaur import apply_values, interval_text  # noqa: E402
 
 CALIBRATED = ("ellipse.depth", "ellipse.tilt", "servo.kp", "servo.kd", "servo.ki", "servo.tau")
 ZERO_STEP = {"ellipse.tilt": (-0.15, 0.15), "servo.ki": (20.0,), "servo.tau": (0.004,)}
@@ -74,7 +74,7 @@ def report(out: str, text: str) -> str:
         cells = []
         for lab, row in t["panels"].items():
             m = row["min"]
-            where = "none" if m is None else f"{m['value']:.3g} [{m['lo']:.3g}, {m['hi']:.3g}] @ {m['period']:.2f} s {m['lag'] / math.pi:.2f}pi {m['gait']}"
+            where = "none" if m is None else f"{m['value']:.3g}{interval_text(m['lo'], m['hi'])} @ {m['period']:.2f} s {m['lag'] / math.pi:.2f}pi {m['gait']}"
             band = (f"unstable<0.5s {row['unstable_below_0.5s']:.0%}" if lab == "symmetric" else
                     f"out-of-band unstable {row['out_of_band_unstable']:.0%}, in-band stable {row['in_band_stable']:.0%}")
             cells.append(f"{lab[:4]}: {where}; {band}; stable {row['stable_fraction']:.0%}")

@@ -268,7 +268,7 @@ def format_table(t: dict) -> str:
         seed = SEED[f"{lab}_min"]
         m = row["min"]
         ours = "no stable cell" if m is None else (
-            f"{m['value']:.3g} [{m['lo']:.3g}, {m['hi']:.3g}] at {m['period']:.3g} s, {m['lag'] / pi:.2f} pi, "
+            f"{m['value']:.3g}{interval_text(m['lo'], m['hi'])} at {m['period']:.3g} s, {m['lag'] / pi:.2f} pi, "
             f"a {m['gait']} (survival {m['survival']:.0%})")
         rows.append([f"{lab}: minimum", f"{seed['cot']} at {seed['period']} s, {seed['lag'] / pi:.2f} pi, a {seed['gait']}", ours])
         if lab == "symmetric":
@@ -292,6 +292,14 @@ def format_table(t: dict) -> str:
                  "yes" if r["seed_type"] else "no"] for r in t["broad"]["regions"]]
         lines.append(table(rows, headers=["panel", t["metric"], "at", "gait", "cells", "a seed gait type"], indent=""))
     return "\n".join(lines)
+
+
+def interval_text(lo, hi) -> str:
+    """' [lo, hi]', or where a cell has fewer than two finite values (survivors that walked
+    backwards have an infinite CoT and stay out of the mean) a note that it has no interval."""
+    if lo is None or hi is None or not (math.isfinite(lo) and math.isfinite(hi)):
+        return " (no interval: fewer than 2 finite values)"
+    return f" [{lo:.3g}, {hi:.3g}]"
 
 
 def format_ranking(cands: list[Candidate], objective: str, top: int = 10) -> str:
