@@ -118,6 +118,12 @@ def sbg_params() -> tuple[ParamSpec, ...]:
         ParamSpec(f"{P}.transition", "alg1", "1", doc="transition algorithm 1 (cubic) or 2 (spline)",
                   choices=TRANSITIONS),
         ParamSpec(f"{P}.t_tr", 0.40, "s", 0.05, 2.0, "transition period (section 5.4: 0.40 s)"),
+        ParamSpec(f"{P}.spline_a0", 1.0, "1", 0.0, 1.0,
+                  "algorithm 2's spline: 1 matches the old gait's acceleration at the transition's start "
+                  "(eq. (13)); 0 starts it at zero acceleration (an ablation)"),
+        ParamSpec(f"{P}.spline_a1", 1.0, "1", 0.0, 1.0,
+                  "algorithm 2's spline: 1 matches the new gait's acceleration at the transition's end "
+                  "(eq. (13)); 0 ends it at zero acceleration (an ablation)"),
         ParamSpec(f"{P}.stabiliser", 1.0, "1", 0.0, 1.0,
                   "algorithm 2's step 2, the Fig. 4 stabiliser: 1 on, 0 off (the spline alone)"),
         ParamSpec(f"{P}.stab_through", 0.0, "1", 0.0, 1.0,
@@ -204,7 +210,8 @@ def sbg(robot, dt: float = None) -> Gait:
         ce, ve = jax.jvp(f_e, (td,), (jnp.ones_like(td),))
         ae = jax.jvp(lambda t: jax.jvp(f_e, (t,), (jnp.ones_like(t),))[1], (td,), (jnp.ones_like(td),))[1]
         alg2 = p["transition"] > 1.5
-        c_tr = jnp.where(alg2, spline3(s.c0, s.v0, s.a0, ce, ve, ae, tau, t_tr), cubic(s.c0, s.v0, ce, ve, tau, t_tr))
+        spl = spline3(s.c0, s.v0, s.a0 * p["spline_a0"], ce, ve, ae * p["spline_a1"], tau, t_tr)
+        c_tr = jnp.where(alg2, spl, cubic(s.c0, s.v0, ce, ve, tau, t_tr))
         in_tr = s.trans & (tau < t_tr)
         # resting (defensive fall, stop): to the middle of the feet, lowered for the fall
         mid = 0.5 * (s.rear + s.stance)
