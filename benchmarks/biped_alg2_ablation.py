@@ -1,6 +1,7 @@
 """Which part of algorithm 2 makes the selector fall on course I (gaitjax/studies/BIPED.md).
 
-    python benchmarks/biped_alg2_ablation.py [TRIALS]
+    python benchmarks/biped_alg2_ablation.py [TRIALS] [--set NAME=VALUE ...]
+    python benchmarks/biped_alg2_ablation.py --record TRIAL [TRIAL ...] [--set NAME=VALUE ...]
 
 runs course I's "sbg-alg2" trials of `gaitjax study biped` (their draws and keys, seed 0;
 TRIALS of them, default 20) once per variant, each variant changing one part of algorithm 2
@@ -17,7 +18,19 @@ with everything else (draw, key, course) the same:
 - ``alg1``: algorithm 1's cubic (``sbg.transition = 1``).
 
 and prints per variant the successes with their Clopper-Pearson 95 % interval, the falls, and
-Fisher's exact p of its success rate against ``alg2``'s. About 8 minutes on 2 CPU cores.
+Fisher's exact p of its success rate against ``alg2``'s. About 2 minutes on 2 CPU cores.
+``--set NAME=VALUE`` (repeatable) sets a parameter in every variant, e.g. the servo's gains
+(``--set servo.kp=240 --set servo.kd=2``) or the transition period (``--set sbg.t_tr=0.6``).
+
+``--record TRIAL`` records that one draw with every variant (plus ``C1 spline alone``: the
+stabiliser off and neither acceleration matched) and prints, for its first multi-phase ->
+static transition: the reference CoM's largest forward and backward acceleration over the
+transition, its cart-table ZMP (x - z x'' / g) against the heel and toe edges of the box over
+both soles (m, negative: outside), and, at the transition's end, the torso's pitch (deg, nose
+down positive), its forward velocity against the reference's, the measured CoM height of the
+torso frame and the sagittal angular momentum; then, over the 0.8 s after the change, the
+measured ZMP's largest heel-ward deviation and the fraction of ticks within 5 mm of the edge.
+About 3 minutes.
 """
 import json
 import os
@@ -37,7 +50,96 @@ VARIANTS = {
 }
 
 
+HALF_SOLE = 0.040  #: m, the sole's half length
+EDGE = HALF_SOLE - 0.005
+
+
+def _pitch_deg(quat):
+    """Pitch (deg) about the world y axis of unit quaternions (..., 4) (w, x, y, z)."""
+    w, x, y, z = (quat[..., i] for i in range(4))
+    return np.degrees(np.arcsin(np.clip(2 * (w * y - z * x), -1, 1)))
+
+
+TORQUE_LIMIT = 3.0  #: N m, the biped's servo limit (gaitjax/robots/biped.py)
+
+
+def _split_sets(argv):
+    """(the arguments without ``--set NAME=VALUE`` pairs, {NAME: float(VALUE)})."""
+    rest, sets, it = [], {}, iter(argv)
+    for a in it:
+        if a == "--set":
+            name, _, value = next(it).partition("=")
+            sets[name] = float(value)
+        else:
+            rest.append(a)
+    return rest, sets
+
+
+def record(trials, sets):
+    from gaitjax.studies import biped as B
+
+    seed = 0
+    variants = {**VARIANTS, "C1 spline alone": {"sbg.stabiliser": 0.0, "sbg.spline_a0": 0.0,
+                                                 "sbg.spline_a1": 0.0}}
+    ev = B.evaluator(B.DURATION)
+    rows, labels = B.course_rows(20, seed)
+    cells, reps = B.replicate_index(labels)
+    for trial in trials:
+        i = [k for k, lab in enumerate(labels) if lab == ("I", "sbg-alg2")][trial]
+        print(json.dumps({"trial": trial}))
+        _record_one(ev, variants, {**rows[i], **sets}, cells[i], reps[i], seed)
+    return 0
+
+
+def _record_one(ev, variants, base, cell, rep, seed):
+    from gaitjax.rollout import replicate_keys
+    from gaitjax.studies import biped as B
+
+    runs = [{**base, **ch} for ch in variants.values()]
+    n = len(runs)
+    out, tr = ev.record(B.row_params(ev, runs), replicate_keys(seed + 1000, np.repeat(cell, n), np.repeat(rep, n)))
+    gs = tr.pop("gait_state")
+    dt = float(ev.time[1] - ev.time[0])
+    t_tr = float(base.get("sbg.t_tr", 0.40))
+    g, com, acc = np.asarray(gs.g), np.asarray(gs.com), np.asarray(gs.acc)
+    rear, stance = np.asarray(gs.rear), np.asarray(gs.stance)
+    qpos, qvel = np.asarray(tr["qpos"]), np.asarray(tr["qvel"])
+    zdev = np.asarray(tr["zmp_dev"])
+    angmom = np.asarray(tr["angmom"])
+    torque, mcom = np.asarray(tr["torque"]), np.asarray(tr["com"])
+    for j, name in enumerate(variants):
+        ch = [c + 1 for c in np.nonzero((g[j][:-1] == 1) & (g[j][1:] == 0))[0]]
+        row = {"variant": name, "fell": bool(out["fell"][j]), "time_upright": round(float(out["time_upright"][j]), 2)}
+        if ch:
+            a = ch[0]
+            b = a + int(round(t_tr / dt))
+            w = slice(a, b)
+            p_ref = com[j, w, 0] - com[j, w, 2] / 9.81 * acc[j, w, 0]
+            lo = np.minimum(rear[j, w, 0], stance[j, w, 0]) - HALF_SOLE
+            hi = np.maximum(rear[j, w, 0], stance[j, w, 0]) + HALF_SOLE
+            post = slice(a, min(len(ev.time), a + int(0.8 / dt)))
+            row |= {"change_t": round(float(ev.time[a]), 3),
+                    "ref_acc_x_min_max": [round(float(acc[j, w, 0].min()), 3), round(float(acc[j, w, 0].max()), 3)],
+                    "ref_acc_yz_absmax": [round(float(np.abs(acc[j, w, k]).max()), 3) for k in (1, 2)],
+                    "saturated_ticks": round(float(np.mean(np.any(np.abs(torque[j, w]) >= 0.98 * TORQUE_LIMIT,
+                                                                  axis=-1))), 3),
+                    "end_com_x_minus_ref_m": round(float(mcom[j, b, 0] - com[j, b, 0]), 4),
+                    "ref_zmp_heel_margin_min_m": round(float(np.min(p_ref - lo)), 4),
+                    "ref_zmp_toe_margin_min_m": round(float(np.min(hi - p_ref)), 4),
+                    "end_pitch_deg": round(float(_pitch_deg(qpos[j, b, 3:7])), 2),
+                    "end_vx_measured_ref": [round(float(qvel[j, b, 0]), 4), round(float(gs.vel[j, b, 0]), 4)],
+                    "end_angmom": round(float(angmom[j, b]), 5),
+                    "post_min_zmp_dev_x_m": round(float(zdev[j, post, 0].min()), 4),
+                    "post_ticks_near_edge": round(float(np.mean(np.abs(zdev[j, post, 0]) > EDGE)), 3)}
+        print(json.dumps(row))
+
+
 def main(argv):
+    argv, sets = _split_sets(argv)
+    if sets:
+        print(json.dumps({"set in every variant": sets}))
+    if argv[:1] == ["--record"]:
+        return record([int(a) for a in argv[1:]] or [2], sets)
     from gaitjax.stats import fisher_exact_p
     from gaitjax.studies import biped as B
     from gaitjax.studies.intervals import binomial_interval
@@ -50,7 +152,7 @@ def main(argv):
     want = [i for i, lab in enumerate(labels) if lab == ("I", "sbg-alg2")][:trials]
     sub, c, r = [], [], []
     for change in VARIANTS.values():
-        sub += [{**rows[i], **change} for i in want]
+        sub += [{**rows[i], **sets, **change} for i in want]
         c += [cells[i] for i in want]
         r += [reps[i] for i in want]
     res = B.run_rows(ev, sub, seed + 1000, cells=np.asarray(c), replicates=np.asarray(r))
