@@ -22,15 +22,18 @@ Fisher's exact p of its success rate against ``alg2``'s. About 2 minutes on 2 CP
 ``--set NAME=VALUE`` (repeatable) sets a parameter in every variant, e.g. the servo's gains
 (``--set servo.kp=240 --set servo.kd=2``) or the transition period (``--set sbg.t_tr=0.6``).
 
-``--record TRIAL`` records that one draw with every variant (plus ``C1 spline alone``: the
-stabiliser off and neither acceleration matched) and prints, for its first multi-phase ->
-static transition: the reference CoM's largest forward and backward acceleration over the
-transition, its cart-table ZMP (x - z x'' / g) against the heel and toe edges of the box over
-both soles (m, negative: outside), and, at the transition's end, the torso's pitch (deg, nose
-down positive), its forward velocity against the reference's, the measured CoM height of the
-torso frame and the sagittal angular momentum; then, over the 0.8 s after the change, the
-measured ZMP's largest heel-ward deviation and the fraction of ticks within 5 mm of the edge.
-About 3 minutes.
+``--record TRIAL ...`` records those draws with every variant (plus ``C1 spline alone``: the
+stabiliser off and neither acceleration matched) and prints per run every gait change as
+[time, from, to] (0 static, 1 multi-phase, 2 pendulum, 3 defensive fall, 4 stopped: the
+commanded steps walked), the torso's x where it fell, and for its first multi-phase -> static
+transition: the reference CoM's sagittal acceleration range and lateral and vertical largest
+acceleration over the transition, the fraction of its ticks with a joint at the torque limit,
+the reference's cart-table ZMP (x - z x'' / g) margins to the heel and toe edges of the box
+over both soles (m, negative: outside), and at the transition's end the measured CoM's x
+minus the reference's, the torso's pitch (deg, nose down positive), its forward velocity
+against the reference's and the sagittal angular momentum; then, over the 0.8 s after the
+change, the measured ZMP's largest heel-ward deviation and the fraction of ticks within 5 mm of
+the sole's edge. About 3 minutes.
 """
 import json
 import os
@@ -109,7 +112,11 @@ def _record_one(ev, variants, base, cell, rep, seed):
     torque, mcom = np.asarray(tr["torque"]), np.asarray(tr["com"])
     for j, name in enumerate(variants):
         ch = [c + 1 for c in np.nonzero((g[j][:-1] == 1) & (g[j][1:] == 0))[0]]
-        row = {"variant": name, "fell": bool(out["fell"][j]), "time_upright": round(float(out["time_upright"][j]), 2)}
+        changes = [[round(float(ev.time[c + 1]), 3), int(g[j][c]), int(g[j][c + 1])]
+                   for c in np.nonzero(np.diff(g[j]) != 0)[0]]
+        row = {"variant": name, "fell": bool(out["fell"][j]), "time_upright": round(float(out["time_upright"][j]), 2),
+               "changes_t_from_to": changes, "x_at_fall_m": round(float(qpos[j, min(len(ev.time) - 1, int(
+                   float(out["time_upright"][j]) / dt) - 1), 0]), 3)}
         if ch:
             a = ch[0]
             b = a + int(round(t_tr / dt))

@@ -4,7 +4,8 @@
 
 runs course I's 20 "sbg-alg2" trials of `gaitjax study biped` (its draws and keys, seed 0),
 then records the failed ones and prints, for each, when it fell and when the selector changed
-gait (time, from, to; 0 static, 1 multi-phase, 2 pendulum, 4 the fallen state). About 4 minutes
+gait (time, from, to; 0 static, 1 multi-phase, 2 pendulum, 3 defensive fall, 4 stopped: the
+commanded steps walked). About 4 minutes
 on 2 CPU cores.
 """
 import os
