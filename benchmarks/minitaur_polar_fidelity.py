@@ -1,6 +1,7 @@
 """Where the polar Minitaur's survival parts from the five-bar's (gaitjax/studies/MINITAUR.md).
 
-    python benchmarks/minitaur_polar_fidelity.py [--save OUT.npz] [FALL_HEIGHT ...]
+    python benchmarks/minitaur_polar_fidelity.py [--save OUT.npz] [--reuse IN.npz]
+        [--polar-model FILE.xml] [FALL_HEIGHT ...]
 
 records every rollout of the CPU-sized fidelity pair (`sweeps/minitaur_fidelity_cpu.toml` and
 `sweeps/minitaur_polar_fidelity_cpu.toml`: the same grid, keys and values; 1024 rollouts of 5 s
@@ -15,8 +16,10 @@ counts as failed in both. Then the fold: how the cells where the five-bar's legs
 folded extension R_MIN (the five-bar's singular configuration, which the polar leg meets as its
 slide's lower limit) agree, against the others, and how many five-bar rollouts pass through the
 fold (a half-spread psi = (theta1 - theta2) / 2 above pi: the chain turned inside out) among
-those that fail and those that survive. ``--save`` keeps the per-rollout arrays. About 8 minutes
-on 2 CPU cores.
+those that fail and those that survive. ``--save`` keeps the per-rollout arrays; ``--reuse``
+takes the five-bar's from such a file instead of running them again; ``--polar-model`` runs the
+polar side on a variant of models/minitaur_polar.xml (a probe of one of its settings, e.g. the
+slide limit's solreflimit). About 8 minutes on 2 CPU cores (3 with --reuse).
 """
 import json
 import os
@@ -29,10 +32,11 @@ sys.path.insert(0, ROOT)
 
 SPECS = {"five-bar": "sweeps/minitaur_fidelity_cpu.toml", "polar": "sweeps/minitaur_polar_fidelity_cpu.toml"}
 CHUNK = 64
+KEYS = ("z_min", "tilted", "r_min", "diverged", "psi_max")
 FOLD_TOL = 0.0005  #: m: a five-bar leg within this of R_MIN has reached its fold
 
 
-def lowest(spec_path):
+def lowest(spec_path, model=None):
     """Per rollout (n_runs,): lowest torso height (m), tilted past the fall tilt (bool),
     shortest leg extension (m), diverged (bool); and the spec."""
     import jax.numpy as jnp
@@ -45,6 +49,14 @@ def lowest(spec_path):
     spec = load_spec(os.path.join(ROOT, spec_path), REGISTRY)
     ev = get_evaluator(spec.robot, spec.gait, spec.duration, spec.settle)
     robot = ev.robot
+    if model:
+        import dataclasses
+
+        from gaitjax.gaits import get_gait
+        from gaitjax.rollout import Evaluator
+
+        robot = dataclasses.replace(robot, xml=os.path.abspath(model))
+        ev = Evaluator(robot, get_gait(spec.gait, robot), spec.duration, spec.settle)
     flat, keys = run_params(spec), run_keys(spec)
     cos_tilt = np.cos(robot.fall_tilt)
     z_min, tilted, r_min, bad, psi_max = [], [], [], [], []
@@ -77,14 +89,28 @@ def main(argv):
     from gaitjax.stats import fisher_exact_p
     from gaitjax.sweep.grid import point
 
-    save = None
-    if argv[:1] == ["--save"]:
-        save, argv = argv[1], argv[2:]
+    opts = {}
+    while argv[:1] and argv[0] in ("--save", "--reuse", "--polar-model"):
+        opts[argv[0]], argv = argv[1], argv[2:]
     heights = [float(x) for x in argv] or [0.10, 0.095]
-    res = {name: lowest(path) for name, path in SPECS.items()}
+    save, reuse = opts.get("--save"), opts.get("--reuse")
+    res = {}
+    if reuse:
+        from gaitjax.registry import REGISTRY
+        from gaitjax.sweep.spec import load_spec
+
+        f = np.load(reuse)
+        res["five-bar"] = (tuple(f[f"five-bar_{k}"] for k in KEYS),
+                           load_spec(os.path.join(ROOT, SPECS["five-bar"]), REGISTRY))
+    else:
+        res["five-bar"] = lowest(SPECS["five-bar"])
+    res["polar"] = lowest(SPECS["polar"], opts.get("--polar-model"))
+    rp = res["polar"][0][2]
+    print(json.dumps({"polar_rollouts_below_slide_limit_0.102": int((rp < 0.102).sum()),
+                      "below_five_bar_fold_0.100": int((rp < 0.100).sum()), "shortest_m": round(float(rp.min()), 4)}))
     if save:
         np.savez(save, **{f"{name}_{k}": v for name, (arrs, _) in res.items()
-                          for k, v in zip(("z_min", "tilted", "r_min", "diverged", "psi_max"), arrs)})
+                          for k, v in zip(KEYS, arrs)})
     spec = res["five-bar"][1]
     n = spec.n_replicates
     cells = spec.n_runs // n
