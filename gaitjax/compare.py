@@ -162,6 +162,23 @@ def diff_norm(diff, heavy: float = 20.0):
     return mcolors.TwoSlopeNorm(vcenter=0.0, vmin=-span or -1.0, vmax=span or 1.0), "linear"
 
 
+#: the least distance (a fraction of the colour bar) of a symmetric-log tick from the 0 tick
+SYMLOG_TICK_GAP = 0.08
+
+
+def symlog_ticks(norm) -> list[float]:
+    """Colour-bar ticks of a symmetric-log :func:`diff_norm`: 0 and the decades +-10^k out to
+    the span, leaving out those nearer 0 on the bar than ``SYMLOG_TICK_GAP`` (the decades about
+    the linear threshold sit beside 0 there, their labels over 0's)."""
+    import math
+
+    lo = math.floor(math.log10(norm.linthresh))
+    hi = math.floor(math.log10(norm.vmax) + 1e-9)
+    pos = [10.0 ** k for k in range(lo, hi + 1)]
+    pos = [v for v in pos if abs(float(norm(v)) - 0.5) >= SYMLOG_TICK_GAP]
+    return [-v for v in reversed(pos)] + [0.0] + pos
+
+
 def compare_figure(c: Comparison, x: str | None = None, y: str | None = None):
     """Difference B - A per panel, indistinguishable cells greyed, verdicts outlined."""
     import math
@@ -237,6 +254,8 @@ def compare_figure(c: Comparison, x: str | None = None, y: str | None = None):
     if mesh is not None:
         cb = fig.colorbar(mesh, ax=axs.ravel().tolist(), shrink=0.9,
                           extend="both" if full > span else "neither")
+        if scale == "symlog":
+            cb.set_ticks(symlog_ticks(mesh.norm))
         cb.set_label(f"{c.metric} {c.stat}: B - A" + (" (symmetric log)" if scale == "symlog" else ""))
         fig.legend(handles=[Patch(facecolor="#dddddd", label="indistinguishable (faded)"),
                             Patch(facecolor=UNTESTABLE_COLOR,
@@ -249,4 +268,4 @@ def compare_figure(c: Comparison, x: str | None = None, y: str | None = None):
     return fig
 
 
-__all__ = ["Comparison", "compare_figure", "compare_files", "diff_norm", "diff_scale"]
+__all__ = ["Comparison", "compare_figure", "compare_files", "diff_norm", "diff_scale", "symlog_ticks"]

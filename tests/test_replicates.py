@@ -360,6 +360,16 @@ def test_compare_figure_goes_logarithmic_only_for_heavy_tails():
     assert spread > 0.2
     lin, _ = diff_norm(np.where(tail, 0.0, bulk) + 0.0)
     assert np.ptp(lin(np.percentile(bulk, [5, 95]))) > 0.2
+    # the colour bar's ticks: 0 and whole decades, none crowding 0 (matplotlib's own locator
+    # puts +-0.1 at 5 % of the bar from it here, the labels overlapping), symmetric, in the span
+    from gaitjax.compare import SYMLOG_TICK_GAP, symlog_ticks
+
+    ticks = symlog_ticks(norm)
+    assert 0.0 in ticks and ticks == sorted(ticks) and ticks == [-t for t in reversed(ticks)]
+    assert all(abs(t) <= norm.vmax for t in ticks) and len(ticks) >= 3
+    others = np.array([t for t in ticks if t != 0.0])
+    assert np.all(np.abs(norm(others) - 0.5) >= SYMLOG_TICK_GAP)
+    assert 10.0 in ticks and 1000.0 in ticks
 
 
 def test_compare_refuses_single_draw_files(files, capsys):
