@@ -120,10 +120,10 @@ def sbg_params() -> tuple[ParamSpec, ...]:
         ParamSpec(f"{P}.t_tr", 0.40, "s", 0.05, 2.0, "transition period (section 5.4: 0.40 s)"),
         ParamSpec(f"{P}.spline_a0", 1.0, "1", 0.0, 1.0,
                   "algorithm 2's spline: 1 matches the old gait's acceleration at the transition's start "
-                  "(eq. (13)); 0 starts it at zero acceleration (an ablation)"),
+                  "(biped eq. (13)); 0 starts it at zero acceleration (an ablation)"),
         ParamSpec(f"{P}.spline_a1", 1.0, "1", 0.0, 1.0,
                   "algorithm 2's spline: 1 matches the new gait's acceleration at the transition's end "
-                  "(eq. (13)); 0 ends it at zero acceleration (an ablation)"),
+                  "(biped eq. (13)); 0 ends it at zero acceleration (an ablation)"),
         ParamSpec(f"{P}.stabiliser", 1.0, "1", 0.0, 1.0,
                   "algorithm 2's step 2, the Fig. 4 stabiliser: 1 on, 0 off (the spline alone)"),
         ParamSpec(f"{P}.stab_through", 0.0, "1", 0.0, 1.0,
