@@ -1,7 +1,7 @@
 """Where the polar Minitaur's survival parts from the five-bar's (gaitjax/studies/MINITAUR.md).
 
     python benchmarks/minitaur_polar_fidelity.py [--save OUT.npz] [--reuse IN.npz]
-        [--polar-model FILE.xml] [FALL_HEIGHT ...]
+        [--polar-model FILE.xml] [--polar-inertia I] [FALL_HEIGHT ...]
 
 records every rollout of the CPU-sized fidelity pair (`sweeps/minitaur_fidelity_cpu.toml` and
 `sweeps/minitaur_polar_fidelity_cpu.toml`: the same grid, keys and values; 1024 rollouts of 5 s
@@ -19,7 +19,9 @@ fold (a half-spread psi = (theta1 - theta2) / 2 above pi: the chain turned insid
 those that fail and those that survive. ``--save`` keeps the per-rollout arrays; ``--reuse``
 takes the five-bar's from such a file instead of running them again; ``--polar-model`` runs the
 polar side on a variant of models/minitaur_polar.xml (a probe of one of its settings, e.g. the
-slide limit's solreflimit). About 8 minutes on 2 CPU cores (3 with --reuse).
+slide limit's solreflimit), ``--polar-inertia`` with another motor-side inertia of (K6) (kg m^2,
+the robot's ``motor_side_inertia``; with a model that lumps the links otherwise). About 8
+minutes on 2 CPU cores (3 with --reuse).
 """
 import json
 import os
@@ -36,7 +38,7 @@ KEYS = ("z_min", "tilted", "r_min", "diverged", "psi_max")
 FOLD_TOL = 0.0005  #: m: a five-bar leg within this of R_MIN has reached its fold
 
 
-def lowest(spec_path, model=None):
+def lowest(spec_path, model=None, inertia=None):
     """Per rollout (n_runs,): lowest torso height (m), tilted past the fall tilt (bool),
     shortest leg extension (m), diverged (bool); and the spec."""
     import jax.numpy as jnp
@@ -49,13 +51,16 @@ def lowest(spec_path, model=None):
     spec = load_spec(os.path.join(ROOT, spec_path), REGISTRY)
     ev = get_evaluator(spec.robot, spec.gait, spec.duration, spec.settle)
     robot = ev.robot
-    if model:
+    if model or inertia:
         import dataclasses
 
         from gaitjax.gaits import get_gait
         from gaitjax.rollout import Evaluator
 
-        robot = dataclasses.replace(robot, xml=os.path.abspath(model))
+        if model:
+            robot = dataclasses.replace(robot, xml=os.path.abspath(model))
+        if inertia:
+            robot = dataclasses.replace(robot, motor_side_inertia=float(inertia))
         ev = Evaluator(robot, get_gait(spec.gait, robot), spec.duration, spec.settle)
     flat, keys = run_params(spec), run_keys(spec)
     cos_tilt = np.cos(robot.fall_tilt)
@@ -90,7 +95,7 @@ def main(argv):
     from gaitjax.sweep.grid import point
 
     opts = {}
-    while argv[:1] and argv[0] in ("--save", "--reuse", "--polar-model"):
+    while argv[:1] and argv[0] in ("--save", "--reuse", "--polar-model", "--polar-inertia"):
         opts[argv[0]], argv = argv[1], argv[2:]
     heights = [float(x) for x in argv] or [0.10, 0.095]
     save, reuse = opts.get("--save"), opts.get("--reuse")
@@ -104,7 +109,7 @@ def main(argv):
                            load_spec(os.path.join(ROOT, SPECS["five-bar"]), REGISTRY))
     else:
         res["five-bar"] = lowest(SPECS["five-bar"])
-    res["polar"] = lowest(SPECS["polar"], opts.get("--polar-model"))
+    res["polar"] = lowest(SPECS["polar"], opts.get("--polar-model"), opts.get("--polar-inertia"))
     rp = res["polar"][0][2]
     print(json.dumps({"polar_rollouts_below_slide_limit_0.102": int((rp < 0.102).sum()),
                       "below_five_bar_fold_0.100": int((rp < 0.100).sum()), "shortest_m": round(float(rp.min()), 4)}))
