@@ -100,7 +100,7 @@ def _record_one(ev, variants, base, cell, rep, seed):
 
     runs = [{**base, **ch} for ch in variants.values()]
     n = len(runs)
-    out, tr = ev.record(B.row_params(ev, runs), replicate_keys(seed + 1000, np.repeat(cell, n), np.repeat(rep, n)))
+    out, tr = ev.record(B.row_params(ev, runs), replicate_keys(B.course_seed(seed), np.repeat(cell, n), np.repeat(rep, n)))
     gs = tr.pop("gait_state")
     dt = float(ev.time[1] - ev.time[0])
     t_tr = float(base.get("sbg.t_tr", 0.40))
@@ -162,7 +162,7 @@ def main(argv):
         sub += [{**rows[i], **sets, **change} for i in want]
         c += [cells[i] for i in want]
         r += [reps[i] for i in want]
-    res = B.run_rows(ev, sub, seed + 1000, cells=np.asarray(c), replicates=np.asarray(r))
+    res = B.run_rows(ev, sub, B.course_seed(seed), cells=np.asarray(c), replicates=np.asarray(r))
     succ = np.asarray(res["success"]).reshape(len(VARIANTS), len(want)) > 0
     fell = np.asarray(res["fell"]).reshape(len(VARIANTS), len(want)) > 0
     up = np.asarray(res["time_upright"]).reshape(len(VARIANTS), len(want))

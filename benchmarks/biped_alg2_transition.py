@@ -36,7 +36,7 @@ def main(argv):
     i = want[trial]
     runs = {"algorithm 2": dict(rows[i]), "algorithm 1": {**rows[i], "sbg.transition": 1.0}}
     out, tr = ev.record(B.row_params(ev, list(runs.values())),
-                        replicate_keys(seed + 1000, np.repeat(cells[i], 2), np.repeat(reps[i], 2)))
+                        replicate_keys(B.course_seed(seed), np.repeat(cells[i], 2), np.repeat(reps[i], 2)))
     gs = tr.pop("gait_state")
     t = ev.time
     dt = t[1] - t[0]

@@ -56,7 +56,7 @@ def main(argv):
         for mode in modes:
             idx = [i for i, lab in enumerate(labels) if lab == (course, mode)]
             out, tr = ev.record(B.row_params(ev, [rows[i] for i in idx]),
-                                replicate_keys(seed + 1000, cells[idx], reps[idx]))
+                                replicate_keys(B.course_seed(seed), cells[idx], reps[idx]))
             succ = np.asarray(out["success"]) > 0
             mg = margins(ev, tr, out)
             m = np.array([x[0] for x in mg]) * 1000

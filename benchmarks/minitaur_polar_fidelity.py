@@ -43,6 +43,7 @@ def lowest(spec_path, model=None, inertia=None):
     shortest leg extension (m), diverged (bool); and the spec."""
     import jax.numpy as jnp
 
+    from gaitjax.metrics import up_z
     from gaitjax.registry import REGISTRY, get_evaluator
     from gaitjax.robots.minitaur import foot_fk
     from gaitjax.sweep.grid import run_keys, run_params
@@ -71,8 +72,7 @@ def lowest(spec_path, model=None, inertia=None):
         out, tr = ev.record({k: v[sl] for k, v in flat.items()}, keys[sl])
         q = np.asarray(tr["qpos"])
         z = q[:, :, 2]
-        quat = q[:, :, 3:7]
-        uz = 1.0 - 2.0 * (quat[..., 1] ** 2 + quat[..., 2] ** 2)
+        uz = up_z(np.moveaxis(q[:, :, 3:7], -1, 0))
         legs = q[:, :, act]
         if spec.robot == "minitaur_polar":
             r = legs[:, :, 1::2]

@@ -145,15 +145,17 @@ def diff_scale(diff, q: float = 98.0) -> tuple[float, float]:
     return float(np.percentile(a, q)), float(a.max())
 
 
-def diff_norm(diff, heavy: float = 20.0):
+def diff_norm(diff, heavy: float = 20.0, span: float | None = None):
     """The colour normalisation of the comparison figure: linear over +-span (:func:`diff_scale`)
     when the differences are of one size; symmetric-logarithmic, linear within +-the median
     |B - A| and logarithmic out to +-span, when span exceeds ``heavy`` times that median (a CoT
     map near the edge of stability, where a few cells differ by thousands and most by tenths:
-    on a linear scale of +-span those would all look alike). Returns (norm, "linear" | "symlog")."""
+    on a linear scale of +-span those would all look alike). ``span``: :func:`diff_scale`'s, where
+    the caller has it. Returns (norm, "linear" | "symlog")."""
     from matplotlib import colors as mcolors
 
-    span, _ = diff_scale(diff)
+    if span is None:
+        span, _ = diff_scale(diff)
     a = np.abs(np.asarray(diff, np.float64))
     a = a[np.isfinite(a) & (a > 0)]
     mid = float(np.median(a)) if a.size else 0.0
@@ -194,7 +196,7 @@ def compare_figure(c: Comparison, x: str | None = None, y: str | None = None):
     verdict = np.asarray(c.cells["verdict"])
     fin = np.isfinite(diff)
     span, full = diff_scale(diff)
-    norm, scale = diff_norm(diff)
+    norm, scale = diff_norm(diff, span=span)
     panels = panels_of(d, others)
     n = len(panels)
     ncols = min(n, 4)

@@ -158,6 +158,12 @@ def table1_rows(trials: int, seed: int):
                             for t, tp in TERRAINS.items()], trials, seed)
 
 
+def course_seed(seed: int) -> int:
+    """The rollout-key seed of the courses' trials (Table 3) for a study seed: a stream apart from
+    Table 1's (which runs on ``seed`` itself)."""
+    return seed + 1000
+
+
 def course_rows(trials: int, seed: int):
     return _condition_rows([((c, mname), {"sbg.mode": mv, **MODE_PARAMS[mname], **cp})
                             for c, cp in COURSES.items() for mname, mv in MODES.items()], trials, seed + 1)
@@ -941,7 +947,7 @@ def _run(a) -> None:
             print(f"Courses (Table 3, {a.replicates} rollouts per condition)", flush=True)
             rows, labels = course_rows(a.replicates, a.seed)
             cells, reps = replicate_index(labels)
-            res = run_rows(ev, rows, a.seed + 1000, cells=cells, replicates=reps)
+            res = run_rows(ev, rows, course_seed(a.seed), cells=cells, replicates=reps)
             s3 = summarise(res, labels, keys3, **opts)
             write_group(h5, "courses", res, labels, s3, label_names=("course", "mode"), attrs=run_attrs)
             write_intervals(h5["courses"], s3, keys3, a.level)
