@@ -11,7 +11,8 @@
 #   3. the slope sweeps (sweeps/rhex_slopes_climb.toml, rhex_slopes_traverse.toml, 21 angles x 16
 #      replicates of 12 s each), the hand-made gaits and, with $FH / $FT (optimisation files of
 #      sweeps/rhex_climb_fh.toml / rhex_traverse_ft.toml), the optimised ones.
-# env: OUT (results), SITE=/tmp/site, BUDGET (s, default 550), HPL, FH, FT, PLANE (spec), W (work).
+# env: OUT (results), SITE=/tmp/site, BUDGET (s, default 550), HPL, FH, FT, PLANE (spec), W (work),
+# SLOPES=1 (0: no step 3).
 # Logs: $OUT/plane.log.
 set -u
 cd "$(dirname "$0")/.." || exit 1
@@ -43,7 +44,7 @@ fi
 SL=""
 [ -n "${FH:-}" ] && SL="$SL --fh-after $FH"
 [ -n "${FT:-}" ] && SL="$SL --ft-after $FT"
-if [ "$(left)" -gt 90 ]; then
+if [ "${SLOPES:-1}" = 1 ] && [ "$(left)" -gt 90 ]; then
   t timeout $(($(left) - 20)) python3 -m gaitjax.studies.rhex --only slopes --climb-spec sweeps/rhex_slopes_climb.toml \
     --traverse-spec sweeps/rhex_slopes_traverse.toml $SL -o "$OUT/slopes.h5"
 else
