@@ -6,7 +6,11 @@ sweeps/minitaur_refined_cmaes_replicates.toml`` at several replicate counts n, t
 rollouts per run), and for every symmetry and every independent run says whether the run's
 best, re-evaluated on fresh rollouts, reaches the grid minimum's interval: its re-evaluated mean
 is at most the upper end of the interval of the grid minimum's mean (not significantly worse
-than the best cell). Also the rollouts each run used (samples x n, plus the re-evaluation).
+than the best cell). Also the rollouts each run used (samples x n, plus the re-evaluation and
+any selection among candidates), and the same comparison by the optimiser's own cost: the
+grid's best cell by mean x (1 + fraction failed), with a bootstrap interval over its replicates,
+against each run's re-evaluated cost (the grid minimum above is the least mean over survivors
+among the cells surviving half their rollouts, which CMA-ES does not minimise).
 
 The grid minimum is the best of thousands of noisy cells, so its own replicates flatter it (the
 winner's curse). ``--reference-spec BASE.toml -o SPEC`` writes a spec that re-evaluates each
@@ -44,6 +48,45 @@ def grid_minima(path: str) -> dict:
     return out
 
 
+def grid_objective_minima(path: str, objective: str = "mean", quantile: float = 0.75,
+                          penalty: float = 1.0, resamples: int = 2000, seed: int = 0) -> dict:
+    """{symmetry: dict(value, lo, hi, survival, at)}: each panel's best cell by the optimiser's
+    own cost (``replicate_objective`` of its 8 replicates: the mean over survivors x (1 +
+    penalty x fraction failed) by default) and a bootstrap interval of that cost over the
+    cell's replicates (``resamples`` resamples, ``seed``). This is the target CMA-ES is
+    actually pointed at; the grid minimum of ``grid_minima`` is the least mean over the
+    survivors among cells that survive half their rollouts, another statistic."""
+    from gaitjax.optimize.run import replicate_objective
+
+    with h5py.File(path, "r") as f:
+        names = json.loads(f.attrs["axis_names"])
+        cot = f["cot"][()]
+        alive = (f["failed"][()] == 0) if "failed" in f else np.isfinite(cot)
+        coords = {k: f[k][()] for k in names}
+    si = names.index("ellipse.symmetry") if "ellipse.symmetry" in names else None
+    rng = np.random.default_rng(seed)
+    out = {}
+    syms = coords[names[si]] if si is not None else [b"all"]
+    for p, sym in enumerate(syms):
+        sel = [slice(None)] * len(names)
+        if si is not None:
+            sel[si] = p
+        c, a = cot[tuple(sel)], alive[tuple(sel)]
+        cost = replicate_objective(c, a, objective, quantile, penalty)
+        flat = int(np.argmin(cost))
+        idx = np.unravel_index(flat, cost.shape)
+        rc, ra = c[idx], a[idx]
+        k = rng.integers(0, rc.size, (resamples, rc.size))
+        bs = replicate_objective(rc[k], ra[k], objective, quantile, penalty)
+        bs = bs[np.isfinite(bs)]
+        lo, hi = (np.quantile(bs, [0.025, 0.975]) if bs.size else (np.inf, np.inf))
+        rest = [k for i, k in enumerate(names) if i != si]
+        label = sym.decode() if isinstance(sym, bytes) else str(sym)
+        out[label] = dict(value=float(cost[idx]), lo=float(lo), hi=float(hi), survival=float(ra.mean()),
+                          at={k: float(coords[k][i]) for k, i in zip(rest, idx)})
+    return out
+
+
 def reference_spec(grid: str, base: str, n: int, seed: int) -> str:
     """A spec re-evaluating the grid's panel minima: ``base`` (the grid's spec file) with its axes
     replaced by the minima's coordinates (their cross product: every panel's minimum is one of
@@ -78,13 +121,25 @@ def reference_minima(ref: str, gm: dict) -> dict:
     return out
 
 
+def replicate_cost(mean: float, survival: float, opt: dict) -> float:
+    """A re-evaluated best's value of the optimiser's cost from its mean over the survivors and
+    its survival (the ``mean`` objective: mean x (1 + penalty x fraction failed))."""
+    if opt.get("objective", "mean") != "mean" or not np.isfinite(mean):
+        return float("nan") if np.isfinite(mean) else float("inf")
+    return float(mean) * (1.0 + float(opt.get("survival_penalty", 1.0)) * (1.0 - float(survival)))
+
+
 def runs_of(path: str) -> dict:
     """Per point label: the runs' re-evaluated bests and the rollouts each used."""
     with h5py.File(path, "r") as f:
         labels = [x.decode() if isinstance(x, bytes) else str(x) for x in f["points/label"][()]]
         content = json.loads(f.attrs["spec_content"])
         n = int(content.get("replicates", {}).get("n", 1))
-        R = int(content.get("optimize", {}).get("reevaluate", 32))
+        opt = content.get("optimize", {})
+        # the re-evaluation, and with [optimize] select = k > 1 the k candidates' selection too
+        R = int(opt.get("reevaluate", 32))
+        k_sel = int(opt.get("select", 1))
+        R = R * (k_sel + 1) if k_sel > 1 else R
         B = f["best"]
         done = f["archive/done"][()].astype(bool)
         point, inst = f["archive/point"][()], f["archive/instance"][()]
@@ -99,6 +154,8 @@ def runs_of(path: str) -> dict:
                                  hi=float(B["run_reeval_mean_hi"][p, i]),
                                  survival=float(B["run_reeval_survival"][p, i]),
                                  x=[float(v) for v in B["run_x"][p, i]],
+                                 objective=float(replicate_cost(B["run_reeval_mean"][p, i],
+                                                                B["run_reeval_survival"][p, i], opt)),
                                  samples=samples, rollouts=samples * n + R))
             out[sym] = dict(n=n, runs=runs)
     return out
@@ -123,7 +180,8 @@ def main() -> None:
         return
     gm = grid_minima(a.grid)
     ref = reference_minima(a.reference, gm) if a.reference else {}
-    report = {"grid": gm, "runs": {}}
+    go = grid_objective_minima(a.grid)
+    report = {"grid": gm, "grid_objective": go, "runs": {}}
     for sym, g in gm.items():
         print(f"grid {sym}: min mean CoT {g['mean']:.4g} [{g['lo']:.4g}, {g['hi']:.4g}], survival "
               f"{g['survival']:.0%} at {g['at']} ({g['grid_rollouts']} grid rollouts in all)")
@@ -131,6 +189,10 @@ def main() -> None:
             r = ref[sym]
             print(f"  re-evaluated ({a.reference}): {r['mean']:.4g} [{r['lo']:.4g}, {r['hi']:.4g}], "
                   f"survival {r['survival']:.0%}")
+        if sym in go:
+            o = go[sym]
+            print(f"  by the optimiser's cost (mean x (1 + fraction failed)): best cell {o['value']:.4g} "
+                  f"[{o['lo']:.4g}, {o['hi']:.4g}], survival {o['survival']:.0%} at {o['at']}")
     report["reference"] = ref
     for path in a.opts:
         with h5py.File(path, "r") as f:
@@ -155,6 +217,16 @@ def main() -> None:
                   f"grid minimum's interval (re-evaluated mean <= {g['hi']:.4g}); re-evaluated "
                   f"means {spread} ({len(fin)} finite); rollouts per run {min(roll)}-{max(roll)}")
             v["reached"] = int(sum(reached))
+            if sym in go:
+                hi = go[sym]["hi"]
+                costs = np.array([run["objective"] for run in v["runs"]])
+                o_ok = [bool(np.isfinite(c) and c <= hi) for c in costs]
+                fc = costs[np.isfinite(costs)]
+                print(f"{path}: n = {v['n']}, {sym}: {sum(o_ok)} of {len(o_ok)} runs reach the interval "
+                      f"of the grid's best cell by the optimiser's cost (<= {hi:.4g}); the runs' "
+                      f"re-evaluated costs: median {np.median(fc):.4g}, range {fc.min():.4g}-{fc.max():.4g}"
+                      if fc.size else f"{path}: n = {v['n']}, {sym}: no finite re-evaluated cost")
+                v["reached_objective"] = int(sum(o_ok))
             if sym in ref:
                 hi = ref[sym]["hi"]
                 r_ok = [bool(np.isfinite(run["mean"]) and run["mean"] <= hi) for run in v["runs"]]

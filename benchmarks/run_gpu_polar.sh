@@ -20,9 +20,10 @@ LOG=$OUT/polar.log
 git rev-parse HEAD 2>/dev/null | tee -a "$LOG"
 left() { echo $((BUDGET - $(date +%s) + T0)); }
 pack() { tar czf "$OUT/extras.tgz" -C "$W" . 2>/dev/null; }
-for robot in ${ROBOTS:-minitaur minitaur_polar}; do
-  # each measurement gets at most its share of what is left, the study's time kept back
-  share=$(( ($(left) - ${STUDY_S:-200}) / 2 ))
+ROBOTS=${ROBOTS:-minitaur minitaur_polar}; todo=$(echo $ROBOTS | wc -w)
+for robot in $ROBOTS; do
+  # each robot gets its share of what is left (the last one all of it), the study's time kept back
+  share=$(( ($(left) - ${STUDY_S:-200}) / todo )); todo=$((todo - 1))
   [ "$share" -lt 40 ] && { echo "== skipped bench $robot: $(left) s left" | tee -a "$LOG"; continue; }
   # the refined study (2 x 64 x 64, 5 s, one draw a cell) end to end on this robot, cold
   sed -e "s/^robot = .*/robot = \"$robot\"/" "${E2E_SPEC:-sweeps/minitaur_refined.toml}" > "$W/refined_$robot.toml"

@@ -552,6 +552,23 @@ def plot_samples(path, out_png, heatmap=None, x: str | None = None, y: str | Non
 REGION_COLOR = "#e31a1c"
 
 
+#: The minimum-location figure colours values from the least to this multiple of it (linear;
+#: larger values at the top colour): the landscape near the sweet spot, not the failures' decades.
+NEAR_MIN_SPAN = 3.0
+
+
+def near_minimum_norm(finite: np.ndarray):
+    """``(norm, clipped)`` for values ``finite`` (the shown, finite cells): linear from the least
+    value to ``NEAR_MIN_SPAN`` times it where the least is positive (``clipped``: some values lie
+    above), else linear over the whole range; ``(None, False)`` without values."""
+    if not finite.size:
+        return None, False
+    lo, hi = float(finite.min()), float(finite.max())
+    if lo > 0 and hi > NEAR_MIN_SPAN * lo:
+        return mcolors.Normalize(lo, NEAR_MIN_SPAN * lo), True
+    return mcolors.Normalize(lo, hi if hi > lo else lo + 1.0), False
+
+
 def minimum_regions_figure(path, plane) -> Figure:
     """Each panel's mean map of a replicated file (cells below the survival threshold masked)
     with the confidence region of its minimum's location outlined (gid ``"argmin-region"``) and
@@ -570,9 +587,7 @@ def minimum_regions_figure(path, plane) -> Figure:
     axs = fig.subplots(1, n, squeeze=False, sharex=True, sharey=True)[0]
     shown = np.where(elig, d.values, np.nan)
     finite = shown[np.isfinite(shown)]
-    norm = (mcolors.LogNorm(finite.min(), finite.max()) if finite.size and finite.min() > 0
-            and finite.max() > LOG_SPAN * finite.min() else
-            mcolors.Normalize(finite.min(), finite.max()) if finite.size else None)
+    norm, clipped = near_minimum_norm(finite)
     mesh = None
     xs, ys = ax_x.positions, ax_y.positions
     for ax, (coords, combo), (_label, r) in zip(axs, panels, plane["panels"]):
@@ -609,8 +624,9 @@ def minimum_regions_figure(path, plane) -> Figure:
         ax.set_xlabel(ax_x.label)
     axs[0].set_ylabel(ax_y.label)
     if mesh is not None:
-        cb = fig.colorbar(mesh, ax=list(axs), shrink=0.9, pad=0.02)
-        cb.set_label(f"{d.metric} (mean of {d.replicates}; survival < {d.min_survival:g} blank)")
+        cb = fig.colorbar(mesh, ax=list(axs), shrink=0.9, pad=0.02, extend="max" if clipped else "neither")
+        top = f"; above {norm.vmax:.3g} the top colour" if clipped else ""
+        cb.set_label(f"{d.metric} (mean of {d.replicates}; survival < {d.min_survival:g} blank{top})")
     fig.legend(handles=[Line2D([], [], color=REGION_COLOR, lw=2, label=f"cells holding {100 * plane['level']:g} % "
                                "of the resampled minima (the bootstrap region; narrower than a true "
                                f"{100 * plane['level']:g} % set, (C5))"),

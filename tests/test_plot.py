@@ -258,3 +258,19 @@ def test_the_panels_model_cuts_the_grid_as_the_file_holds_it(tmp_path):
         np.testing.assert_array_equal(cat == CAT_PENDING, ~done[k])
         np.testing.assert_array_equal(cat == CAT_FAILED, failed[k] & done[k])
         assert (cat[done[k] & ~failed[k] & ~np.isfinite(cot[k])] == CAT_NONFINITE).all()
+
+
+def test_minimum_figure_colours_the_landscape_near_the_least_value():
+    from gaitjax.plot import NEAR_MIN_SPAN, near_minimum_norm
+
+    # a flat sweet spot beside failures' decades: the colour range stops at NEAR_MIN_SPAN x least
+    vals = np.array([0.85, 0.9, 1.2, 7.0, 5e3, 1e8])
+    norm, clipped = near_minimum_norm(vals)
+    assert clipped and norm.vmin == 0.85 and norm.vmax == NEAR_MIN_SPAN * 0.85
+    assert norm(0.9) < norm(1.2) < 1.0 <= norm(7.0)
+    # a narrow range is shown whole, a range through zero too
+    norm, clipped = near_minimum_norm(np.array([1.0, 1.5, 2.0]))
+    assert not clipped and (norm.vmin, norm.vmax) == (1.0, 2.0)
+    norm, clipped = near_minimum_norm(np.array([-1.0, 0.0, 40.0]))
+    assert not clipped and (norm.vmin, norm.vmax) == (-1.0, 40.0)
+    assert near_minimum_norm(np.array([])) == (None, False)
