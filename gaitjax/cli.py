@@ -43,7 +43,8 @@ from gaitjax.errors import (EXIT_INTERNAL_ERROR, EXIT_USER_ERROR, OneLineParser,
                             fraction, nonnegative_int, one_line, open_fraction, positive_float,
                             positive_int)
 from gaitjax.preflight import MAX_FILE_BYTES, MAX_ROLLOUTS
-from gaitjax.runtime import enable_compile_cache, quiet_jax_logs
+from gaitjax.runtime import (deterministic_requested, enable_compile_cache, enable_deterministic,
+                             quiet_jax_logs)
 
 EXIT_INTERRUPTED = 130
 MAX_ROLLOUTS_TEXT = f"10^{round(math.log10(MAX_ROLLOUTS))}"
@@ -477,11 +478,15 @@ def cmd_info(a) -> int:
         print(f"  progress: {int((done == 1).sum())}/{done.size} done, complete={int(attrs.get('complete', 0))}")
     elif n is not None:
         print(f"  complete={int(attrs.get('complete', 0))}")
-    run = {k: attrs[k] for k in ("chunk", "chunk_per_device", "n_devices", "device_kind")
+    run = {k: attrs[k] for k in ("chunk", "chunk_per_device", "n_devices", "device_kind", "deterministic")
            if k in attrs}
     if run:
+        det = ""
+        if "deterministic" in run:
+            det = ("; deterministic XLA ops (bit-reproducible on a GPU)" if int(run["deterministic"])
+                   else "; XLA's default ops (a GPU run is not bit-reproducible: --deterministic)")
         print(f"  computed in chunks of {run.get('chunk')} ({run.get('chunk_per_device')}/device x "
-              f"{run.get('n_devices')} {run.get('device_kind')}): a resume keeps that shape")
+              f"{run.get('n_devices')} {run.get('device_kind')}): a resume keeps that shape{det}")
     v = attrs.get("versions")
     if isinstance(v, str):
         v = json.loads(v)
@@ -709,6 +714,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--debug", action="store_true",
                    help="show the full traceback of an unexpected error (a bug) instead of "
                         "writing it to a file")
+    p.add_argument("--deterministic", action="store_true",
+                   help="bit-reproducible GPU runs (XLA's deterministic ops; also "
+                        "GAITJAX_DETERMINISTIC=1): two runs of a spec, or a resume and a straight "
+                        "run, then agree to the bit on a GPU as they do on a CPU, at some speed")
     sub = p.add_subparsers(dest="cmd", required=True, parser_class=OneLineParser)
 
     s = sub.add_parser("sweep", help="evaluate a sweep spec's grid and write an HDF5 file")
@@ -898,6 +907,8 @@ def main(argv=None) -> int:
 
 def _main(argv=None) -> int:
     args = build_parser().parse_args(argv)
+    if args.deterministic or deterministic_requested():
+        enable_deterministic()  # before JAX starts its backend
     try:
         return args.func(args)
     except UserError as e:

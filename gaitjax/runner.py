@@ -59,6 +59,7 @@ from gaitjax.batch import BatchEvaluator, OutOfMemory
 from gaitjax.errors import UserError
 from gaitjax.signals import StopFlag
 from gaitjax.metrics import METRICS
+from gaitjax.runtime import is_deterministic
 from gaitjax.sweep import memory
 from gaitjax.store import sweep as store_mod
 from gaitjax.sweep.grid import run_keys, run_params
@@ -396,12 +397,13 @@ def run_sweep(spec: Spec, out: str, *, chunk: int | None = None, overwrite: bool
 def _run_info(b: int, n_dev: int, place: Placement, fp, limit: str) -> dict:
     return {"chunk": b * n_dev, "chunk_per_device": b, "n_devices": n_dev,
             "device_kind": place.kind, "bytes_per_rollout": fp.bytes_per_rollout if fp else -1,
-            "chunk_limit": limit}
+            "chunk_limit": limit, "deterministic": int(is_deterministic())}
 
 
 def _run_event(b: int, n_dev: int, place: Placement, fp, limit: str) -> str:
     mem = f", {memory.fmt_bytes(fp.bytes_per_rollout)}/rollout" if fp else ""
-    return (f"run: chunks of {b * n_dev} = {b}/device x {place.describe()} ({limit}){mem}")
+    det = ", deterministic XLA ops" if is_deterministic() else ""
+    return (f"run: chunks of {b * n_dev} = {b}/device x {place.describe()} ({limit}){mem}{det}")
 
 
 def _count_failed(st) -> int:

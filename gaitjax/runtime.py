@@ -112,11 +112,46 @@ def enable_compile_cache() -> None:
         pass
 
 
+#: The XLA flag that makes GPU programs bit-reproducible run to run (deterministic scatter and
+#: reductions, no non-deterministic algorithm chosen by autotuning). Measured on one H100
+#: (benchmarks/RESULTS.md, "GPU runs are not bit-reproducible without it"): without it two
+#: straight runs of the same sweep differ (7 % of the failed flags flipped at 4096 rollouts).
+DETERMINISTIC_FLAG = "--xla_gpu_deterministic_ops=true"
+#: values of ``GAITJAX_DETERMINISTIC`` that ask for it
+_ON = ("1", "true", "yes", "on")
+
+
+def deterministic_requested() -> bool:
+    """Whether ``GAITJAX_DETERMINISTIC`` asks for bit-reproducible GPU programs."""
+    return os.environ.get("GAITJAX_DETERMINISTIC", "").strip().lower() in _ON
+
+
+def is_deterministic() -> bool:
+    """Whether this process's XLA programs are built with :data:`DETERMINISTIC_FLAG`."""
+    return DETERMINISTIC_FLAG.split("=")[0] + "=true" in os.environ.get("XLA_FLAGS", "").split()
+
+
+def enable_deterministic() -> None:
+    """Build XLA programs with :data:`DETERMINISTIC_FLAG` (added to ``XLA_FLAGS`` once, and
+    ``GAITJAX_DETERMINISTIC=1`` set so that subprocesses do the same). It must run before JAX
+    starts its backend (the command and the study drivers do it first); on a CPU it changes
+    nothing, CPU programs are reproducible already."""
+    flags = os.environ.get("XLA_FLAGS", "").split()
+    if not is_deterministic():
+        flags = [f for f in flags if not f.startswith(DETERMINISTIC_FLAG.split("=")[0])]
+        os.environ["XLA_FLAGS"] = " ".join(flags + [DETERMINISTIC_FLAG])
+    os.environ["GAITJAX_DETERMINISTIC"] = "1"
+
+
 def setup(*, compile_cache: bool = True) -> None:
-    """What a process that runs rollouts does first: quiet logs and (by default) the cache."""
+    """What a process that runs rollouts does first: quiet logs, bit-reproducible GPU programs
+    where ``GAITJAX_DETERMINISTIC`` asks, and (by default) the cache."""
     quiet_jax_logs()
+    if deterministic_requested():
+        enable_deterministic()
     if compile_cache:
         enable_compile_cache()
 
 
-__all__ = ["CACHE_OFF", "compile_cache_dir", "enable_compile_cache", "user_cache_dir", "quiet_jax_logs", "quiet_mjx_import", "setup"]
+__all__ = ["CACHE_OFF", "DETERMINISTIC_FLAG", "compile_cache_dir", "deterministic_requested",
+           "enable_compile_cache", "enable_deterministic", "is_deterministic", "user_cache_dir", "quiet_jax_logs", "quiet_mjx_import", "setup"]

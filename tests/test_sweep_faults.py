@@ -102,12 +102,15 @@ def test_reference_records_chunk_devices_and_memory(reference):
 # ---- SIGKILL at several points, resumed: same numbers, only the chunk in flight recomputed ---
 
 
-def _cli(spec_file, out, cache, kill=None, timeout=240):
+def _cli(spec_file, out, cache, kill=None, timeout=240, deterministic=False):
     env = dict(os.environ, GAITJAX_CACHE=str(cache), PYTHONUNBUFFERED="1")
     env.pop("XLA_FLAGS", None)
     env.pop("GAITJAX_TEST_KILL", None)
+    env.pop("GAITJAX_DETERMINISTIC", None)
     if kill:
         env["GAITJAX_TEST_KILL"] = kill
+    if deterministic:  # XLA's deterministic ops (gaitjax --deterministic): CPU numbers unchanged
+        env["GAITJAX_DETERMINISTIC"] = "1"
     r = subprocess.run([sys.executable, "-m", "gaitjax.cli", "sweep", str(spec_file), "-o", str(out),
                         "--chunk", str(BATCH), "-v"], capture_output=True, text=True, env=env,
                        timeout=timeout, cwd=REPO)
@@ -141,12 +144,16 @@ def test_sigkill_at_several_points_then_resume_is_bit_identical(spec_file, refer
     assert r.returncode == -signal.SIGKILL, r.stderr
     runs.append(ev)
     assert metrics_of(out)[1].sum() == BATCH
-    # 4: resumed to the end
-    r, ev = _cli(spec_file, out, cache)
+    # 4: resumed to the end, with XLA's deterministic ops (they leave a CPU's numbers as they are)
+    r, ev = _cli(spec_file, out, cache, deterministic=True)
     assert r.returncode == 0, r.stderr
     runs.append(ev)
     assert f"computed {N - BATCH} rollouts in 2 chunk(s) of {BATCH}" in r.stderr
     assert_same(out, reference)
+    with h5py.File(out, "r") as f:
+        assert int(f.attrs["deterministic"]) == 1 and "deterministic XLA ops" in f.attrs["history"]
+    with h5py.File(reference, "r") as f:
+        assert int(f.attrs["deterministic"]) == 0
 
     # What each run evaluated: everything missing once, plus only the chunk each kill hit.
     assert runs == [[(0, 8)], [(8, 16)], [(8, 16)], [(8, 16), (16, 24)]]
@@ -510,3 +517,17 @@ def test_disk_full_mid_sweep_keeps_what_is_done_and_resumes(spec_file, reference
     assert metrics_of(out)[1].sum() == BATCH
     assert main(["sweep", str(spec_file), "-o", str(out), "--chunk", str(BATCH), "-q"]) == 0
     assert_same(out, reference)
+
+
+def test_deterministic_switch_adds_its_xla_flag_once(monkeypatch):
+    from gaitjax import runtime
+
+    monkeypatch.setenv("XLA_FLAGS", "--xla_force_host_platform_device_count=2 --xla_gpu_deterministic_ops=false")
+    monkeypatch.delenv("GAITJAX_DETERMINISTIC", raising=False)
+    assert not runtime.deterministic_requested() and not runtime.is_deterministic()
+    runtime.enable_deterministic()
+    runtime.enable_deterministic()
+    flags = os.environ["XLA_FLAGS"].split()
+    # the other flags kept, the contrary setting replaced, the flag once, subprocesses told
+    assert flags == ["--xla_force_host_platform_device_count=2", runtime.DETERMINISTIC_FLAG]
+    assert runtime.is_deterministic() and runtime.deterministic_requested()

@@ -38,7 +38,8 @@ damaged.
 Run attributes (root, rewritten by each run of the sweep; see :meth:`SweepStore.note_run`):
 chunk (rollouts per batched evaluation), chunk_per_device, n_devices, device_kind,
 bytes_per_rollout (XLA's memory analysis of the compiled chunk, per device, -1 if unknown) and
-chunk_limit (what chose the chunk: grid, cap, memory, --chunk, stored, split).
+chunk_limit (what chose the chunk: grid, cap, memory, --chunk, stored, split) and deterministic
+(1 where XLA's deterministic ops were on: ``gaitjax --deterministic``).
 
 Replicates (a spec with ``[replicates] n``): every metric and ``done`` gain a trailing
 ``replicate`` dimension (a dimension scale ``/replicate`` = 0..n-1), so the file keeps every
@@ -81,7 +82,7 @@ _STR = h5py.string_dtype("utf-8")
 _FILL = {"float": (np.float32, np.float32(np.nan)), "flag": (np.int8, np.int8(-1))}
 #: root attributes describing how the last run computed the sweep (see SweepStore.note_run)
 RUN_ATTRS = ("chunk", "chunk_per_device", "n_devices", "device_kind", "bytes_per_rollout",
-             "chunk_limit")
+             "chunk_limit", "deterministic")
 #: space kept free beyond the estimated size of a new file (HDF5 metadata, attributes, history)
 DISK_MARGIN = 1 << 20
 
