@@ -27,11 +27,17 @@ left() { echo $((BUDGET - $(date +%s) + T0)); }
 PLANE=${PLANE:-sweeps/rhex_coordination_plane.toml}
 FE_SPEC=${FE_SPEC:-sweeps/rhex_walk_fe_cmaes.toml}
 HPL=${HPL:-}
+# (on one H100 the f_e optimisation took 131 s with its compiles and the plane 214 s: the
+# optimisation may use all but the plane's 240 s; one cut short is resumed by the next call)
 if [ -z "$HPL" ]; then
-  if [ "$(left)" -gt 400 ]; then
-    t timeout $(($(left) - 330)) $G optimize "$FE_SPEC" -o "$OUT/fe.h5"
+  if [ "$(left)" -gt 300 ]; then
+    t timeout $(($(left) - 240)) $G optimize "$FE_SPEC" -o "$OUT/fe.h5"
   fi
-  [ -f "$OUT/fe.h5" ] && HPL=$OUT/fe.h5
+  if [ -f "$OUT/fe.h5" ] && python3 -c "import h5py, sys; sys.exit(0 if int(h5py.File(sys.argv[1], 'r').attrs.get('complete', 0)) else 1)" "$OUT/fe.h5"; then
+    HPL=$OUT/fe.h5
+  else
+    echo "== the f_e optimisation did not finish: rerun with $OUT/fe.h5 carried back to resume it" | tee -a "$LOG"
+  fi
 fi
 if [ -n "$HPL" ] && [ "$(left)" -gt 120 ]; then
   # the study resumes OUT/plane.coordination.h5; a timeout leaves a partial file to rerun into
