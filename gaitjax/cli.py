@@ -482,9 +482,11 @@ def cmd_info(a) -> int:
            if k in attrs}
     if run:
         det = ""
-        if "deterministic" in run:
-            det = ("; deterministic XLA ops (bit-reproducible on a GPU)" if int(run["deterministic"])
-                   else "; XLA's default ops (a GPU run is not bit-reproducible: --deterministic)")
+        on_cpu = str(run.get("device_kind", "")).lower() == "cpu"
+        if "deterministic" in run and int(run["deterministic"]):
+            det = "; deterministic XLA ops (bit-reproducible on a GPU)"
+        elif "deterministic" in run and not on_cpu:
+            det = "; XLA's default GPU ops (not bit-reproducible run to run: gaitjax --deterministic)"
         print(f"  computed in chunks of {run.get('chunk')} ({run.get('chunk_per_device')}/device x "
               f"{run.get('n_devices')} {run.get('device_kind')}): a resume keeps that shape{det}")
     v = attrs.get("versions")
