@@ -29,6 +29,12 @@ grass             0.6       0.025, 0.7         0.012 m
 
 (RHex's rubber feet on linoleum: stiff, high friction, flat. Grass: soft, lower friction, uneven.)
 
+Each property can also be set on its own, over what ``terrain.kind`` gives:
+``terrain.friction``, ``terrain.timeconst`` (s), ``terrain.dampratio`` and ``terrain.roughness``
+(m, RMS); a negative value (the default, -1) keeps the kind's. So a sweep can change one property
+of a terrain at a time (grass without its bumps: ``terrain.kind = "grass"``,
+``terrain.roughness = 0``).
+
 Where the grass values come from (the seed gives none; "grass" is its lawn, dry, outdoors):
 
 - **Friction 0.6.** Published friction on grass is for vehicle tyres and shoes: a wet grassy
@@ -98,6 +104,21 @@ def _lerp(name: str, v):
     return a + (b - a) * v
 
 
+#: the properties that can be set apart from ``terrain.kind``: (unit, upper bound, doc)
+OVERRIDES = {
+    "friction": ("1", 3.0, "Coulomb friction of the feet on the floor"),
+    "timeconst": ("s", 0.2, "contact time constant (solref[0]): larger is softer ground"),
+    "dampratio": ("1", 5.0, "contact damping ratio (solref[1])"),
+    "roughness": ("m", 0.1, "RMS height of the bumps"),
+}
+
+
+def property_value(name: str, kind, override):
+    """Terrain property ``name``: ``override`` where it is 0 or more, else the value of
+    ``terrain.kind`` (traced)."""
+    return jnp.where(jnp.asarray(override) >= 0, override, _lerp(name, kind))
+
+
 def rot_y(a):
     c, s = jnp.cos(a), jnp.sin(a)
     return jnp.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
@@ -128,6 +149,25 @@ def terrain_params(pair_ids, *, default: str = "linoleum") -> tuple[ModelParam, 
     def traverse(mx, a):  # the floor rises toward +y: gravity tilts toward -y, R_x(-a) g
         return mx.replace(opt=mx.opt.replace(gravity=_rot_x(-a).astype(mx.opt.gravity.dtype) @ mx.opt.gravity))
 
+    def override(name):
+        def apply(mx, v):
+            if name == "friction":
+                cur = mx.pair_friction[ids, 0]
+                mu = jnp.where(v >= 0, v, cur).astype(mx.pair_friction.dtype)
+                return mx.replace(pair_friction=mx.pair_friction.at[ids, 0].set(mu).at[ids, 1].set(mu))
+            if name in ("timeconst", "dampratio"):
+                col = 0 if name == "timeconst" else 1
+                cur = mx.pair_solref[ids, col]
+                val = jnp.where(v >= 0, v, cur).astype(mx.pair_solref.dtype)
+                return mx.replace(pair_solref=mx.pair_solref.at[ids, col].set(val))
+            return mx  # roughness: applied per tick by Ground.update
+
+        return apply
+
+    props = tuple(
+        ModelParam(ParamSpec(f"terrain.{name}", -1.0, unit, -1.0, hi,
+                             f"{doc}; negative: terrain.kind's value"), override(name))
+        for name, (unit, hi, doc) in OVERRIDES.items())
     return (
         ModelParam(ParamSpec("terrain.patch", 0.0, "1", 0.0, 2.0**31 - 1,
                              "which patch of bumpy ground (its random waves; an integer)"),
@@ -140,7 +180,7 @@ def terrain_params(pair_ids, *, default: str = "linoleum") -> tuple[ModelParam, 
         ModelParam(ParamSpec("terrain.traverse", 0.0, "rad", -math.pi / 3, math.pi / 3,
                              "slope rising to the robot's left (+y)", display=(math.pi / 180, "degree")),
                    traverse),
-    )
+    ) + props  # after terrain.kind: an override replaces what the kind set
 
 
 class Ground:
@@ -175,9 +215,10 @@ class Ground:
         s = jnp.sin(xy @ kvec.T + phase)
         return roughness * math.sqrt(2.0 / N_WAVES) * jnp.sum(s, axis=-1)
 
-    def update(self, mx, d, waves, kind):
-        """mjx.Model with the foot pairs' margins set to the bump height under each foot."""
-        r = _lerp("roughness", kind)
+    def update(self, mx, d, waves, kind, roughness=-1.0):
+        """mjx.Model with the foot pairs' margins set to the bump height under each foot (RMS
+        ``roughness`` where it is 0 or more, else ``kind``'s)."""
+        r = property_value("roughness", kind, roughness)
         xy = d.geom_xpos[self.foot_geoms, :2]
         z = self.height(waves, xy, r).astype(mx.pair_margin.dtype)
         return mx.replace(pair_margin=mx.pair_margin.at[self.foot_pairs].set(z))

@@ -238,3 +238,44 @@ def test_grass_and_slope_and_feedback_rows_walk(results):
     assert results["distance"][4] > 0.15  # grass: soft, bumpy, lower friction
     assert results["distance"][7] > 0.3
     assert results["failed"][6] == 0 and np.isfinite(results["f_t"][6])
+
+
+def test_terrain_properties_are_set_one_at_a_time_over_the_kind(rhex):
+    """terrain.friction / timeconst / dampratio replace what terrain.kind set on the floor
+    pairs, negative keeps the kind's; terrain.roughness sets the bumps' RMS (G1), 0 flattens."""
+    from mujoco import mjx
+
+    from gaitjax.terrain import PRESETS, Ground, property_value
+
+    mx0 = mjx.put_model(rhex.mj_model)
+    mps = {mp.spec.name: mp for mp in rhex.model_params}
+    assert list(mps).index("terrain.kind") < list(mps).index("terrain.friction")
+    floor = np.nonzero(np.asarray(mx0.pair_friction[:, 0]) > 0)[0]
+
+    def apply(**kw):
+        mx = mx0
+        for name, mp in mps.items():
+            if name.startswith("terrain."):
+                mx = mp.apply(mx, jnp.asarray(kw.get(name.split(".")[1], mp.spec.default), jnp.float32))
+        return mx
+
+    g = PRESETS["grass"]
+    grass = apply(kind=1.0)
+    mx = apply(kind=1.0, friction=0.9)
+    ids = np.asarray(rhex.ground.foot_pairs)
+    np.testing.assert_allclose(np.asarray(mx.pair_friction[ids, :2]), 0.9, rtol=1e-6)
+    np.testing.assert_allclose(np.asarray(grass.pair_friction[ids, :2]), g.friction, rtol=1e-6)
+    # the softness the kind set is kept where only friction changed, and replaced one column at a time
+    np.testing.assert_allclose(np.asarray(mx.pair_solref[ids]), np.asarray(grass.pair_solref[ids]))
+    mx = apply(kind=1.0, timeconst=0.005)
+    np.testing.assert_allclose(np.asarray(mx.pair_solref[ids, 0]), 0.005, rtol=1e-6)
+    np.testing.assert_allclose(np.asarray(mx.pair_solref[ids, 1]), g.dampratio, rtol=1e-6)
+    assert len(floor) >= len(ids)
+    # roughness: the bumps' height under a foot scales with it; 0 is flat, negative is grass's
+    waves = Ground([], []).init(4)
+    xy = jnp.array([[0.3, -0.1]])
+    z_grass = Ground.height(waves, xy, property_value("roughness", 1.0, -1.0))
+    z_half = Ground.height(waves, xy, property_value("roughness", 1.0, 0.5 * g.roughness))
+    assert float(jnp.abs(z_grass[0])) > 0
+    np.testing.assert_allclose(np.asarray(z_half), 0.5 * np.asarray(z_grass), rtol=1e-5)
+    assert float(Ground.height(waves, xy, property_value("roughness", 1.0, 0.0))[0]) == 0.0

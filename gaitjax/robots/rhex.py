@@ -202,7 +202,7 @@ class Hexapod(Robot):
 
     def act(self, mx, d, params, physics, sensors, targets):
         waves, temps = physics
-        mx = self.ground.update(mx, d, waves, params["terrain"]["kind"])
+        mx = self.ground.update(mx, d, waves, params["terrain"]["kind"], params["terrain"]["roughness"])
         off = jnp.where(self.on_arc(d), 0.0, ROLL_OFF).astype(mx.pair_margin.dtype)
         mx = mx.replace(pair_margin=mx.pair_margin.at[jnp.asarray(self.roll_ids[1])].add(off))
         th = params["thermal"]
