@@ -126,9 +126,27 @@ def deterministic_requested() -> bool:
     return os.environ.get("GAITJAX_DETERMINISTIC", "").strip().lower() in _ON
 
 
+#: set where the flag was added after JAX had started its backend (then it does not apply)
+_LATE = False
+
+
+def _backend_started() -> bool:
+    """Whether JAX has started its backends in this process (XLA_FLAGS are read then)."""
+    if "jax" not in sys.modules:
+        return False
+    try:
+        from jax._src import xla_bridge
+
+        return bool(xla_bridge.backends_are_initialized())
+    except Exception:  # noqa: BLE001 - a JAX without it: assume not started
+        return False
+
+
 def is_deterministic() -> bool:
-    """Whether this process's XLA programs are built with :data:`DETERMINISTIC_FLAG`."""
-    return DETERMINISTIC_FLAG.split("=")[0] + "=true" in os.environ.get("XLA_FLAGS", "").split()
+    """Whether this process's XLA programs are built with :data:`DETERMINISTIC_FLAG` (not if
+    it was added after JAX had started its backend)."""
+    flag = DETERMINISTIC_FLAG.split("=")[0] + "=true" in os.environ.get("XLA_FLAGS", "").split()
+    return flag and not _LATE
 
 
 def enable_deterministic() -> None:
@@ -136,8 +154,18 @@ def enable_deterministic() -> None:
     ``GAITJAX_DETERMINISTIC=1`` set so that subprocesses do the same). It must run before JAX
     starts its backend (the command and the study drivers do it first); on a CPU it changes
     nothing, CPU programs are reproducible already."""
+    global _LATE
     flags = os.environ.get("XLA_FLAGS", "").split()
-    if not is_deterministic():
+    if DETERMINISTIC_FLAG not in flags:
+        if _backend_started():
+            # too late for this process (a notebook that ran JAX first): say so, and do not
+            # record its results as deterministic; subprocesses still get the flag
+            import warnings
+
+            warnings.warn("gaitjax: deterministic XLA ops asked for after JAX started its backend; "
+                          "they apply to new processes only (set GAITJAX_DETERMINISTIC=1 before "
+                          "starting Python)", RuntimeWarning, stacklevel=2)
+            _LATE = True
         flags = [f for f in flags if not f.startswith(DETERMINISTIC_FLAG.split("=")[0])]
         os.environ["XLA_FLAGS"] = " ".join(flags + [DETERMINISTIC_FLAG])
     os.environ["GAITJAX_DETERMINISTIC"] = "1"

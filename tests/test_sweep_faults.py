@@ -524,6 +524,8 @@ def test_deterministic_switch_adds_its_xla_flag_once(monkeypatch):
 
     monkeypatch.setenv("XLA_FLAGS", "--xla_force_host_platform_device_count=2 --xla_gpu_deterministic_ops=false")
     monkeypatch.delenv("GAITJAX_DETERMINISTIC", raising=False)
+    monkeypatch.setattr(runtime, "_LATE", False)
+    monkeypatch.setattr(runtime, "_backend_started", lambda: False)
     assert not runtime.deterministic_requested() and not runtime.is_deterministic()
     runtime.enable_deterministic()
     runtime.enable_deterministic()
@@ -531,3 +533,16 @@ def test_deterministic_switch_adds_its_xla_flag_once(monkeypatch):
     # the other flags kept, the contrary setting replaced, the flag once, subprocesses told
     assert flags == ["--xla_force_host_platform_device_count=2", runtime.DETERMINISTIC_FLAG]
     assert runtime.is_deterministic() and runtime.deterministic_requested()
+
+
+def test_deterministic_switch_after_jax_started_is_not_claimed(monkeypatch):
+    from gaitjax import runtime
+
+    monkeypatch.setenv("XLA_FLAGS", "")
+    monkeypatch.delenv("GAITJAX_DETERMINISTIC", raising=False)
+    monkeypatch.setattr(runtime, "_LATE", False)
+    monkeypatch.setattr(runtime, "_backend_started", lambda: True)
+    with pytest.warns(RuntimeWarning, match="new processes only"):
+        runtime.enable_deterministic()
+    # the flag is there for subprocesses, but this process's results are not called deterministic
+    assert runtime.DETERMINISTIC_FLAG in os.environ["XLA_FLAGS"] and not runtime.is_deterministic()
