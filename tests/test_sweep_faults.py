@@ -523,7 +523,7 @@ def test_deterministic_switch_adds_its_xla_flag_once(monkeypatch):
     from gaitjax import runtime
 
     monkeypatch.setenv("XLA_FLAGS", "--xla_force_host_platform_device_count=2 --xla_gpu_deterministic_ops=false")
-    monkeypatch.delenv("GAITJAX_DETERMINISTIC", raising=False)
+    monkeypatch.setenv("GAITJAX_DETERMINISTIC", "")  # restored (absent) after the test
     monkeypatch.setattr(runtime, "_LATE", False)
     monkeypatch.setattr(runtime, "_backend_started", lambda: False)
     assert not runtime.deterministic_requested() and not runtime.is_deterministic()
@@ -539,7 +539,7 @@ def test_deterministic_switch_after_jax_started_is_not_claimed(monkeypatch):
     from gaitjax import runtime
 
     monkeypatch.setenv("XLA_FLAGS", "")
-    monkeypatch.delenv("GAITJAX_DETERMINISTIC", raising=False)
+    monkeypatch.setenv("GAITJAX_DETERMINISTIC", "")  # restored (absent) after the test
     monkeypatch.setattr(runtime, "_LATE", False)
     monkeypatch.setattr(runtime, "_backend_started", lambda: True)
     with pytest.warns(RuntimeWarning, match="new processes only"):
