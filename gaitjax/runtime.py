@@ -145,8 +145,7 @@ def _backend_started() -> bool:
 def is_deterministic() -> bool:
     """Whether this process's XLA programs are built with :data:`DETERMINISTIC_FLAG` (not if
     it was added after JAX had started its backend)."""
-    flag = DETERMINISTIC_FLAG.split("=")[0] + "=true" in os.environ.get("XLA_FLAGS", "").split()
-    return flag and not _LATE
+    return DETERMINISTIC_FLAG in os.environ.get("XLA_FLAGS", "").split() and not _LATE
 
 
 def enable_deterministic() -> None:
@@ -166,7 +165,8 @@ def enable_deterministic() -> None:
                           "they apply to new processes only (set GAITJAX_DETERMINISTIC=1 before "
                           "starting Python)", RuntimeWarning, stacklevel=2)
             _LATE = True
-        flags = [f for f in flags if not f.startswith(DETERMINISTIC_FLAG.split("=")[0])]
+        name = DETERMINISTIC_FLAG.split("=")[0]  # its other settings replaced
+        flags = [f for f in flags if not f.startswith(name)]
         os.environ["XLA_FLAGS"] = " ".join(flags + [DETERMINISTIC_FLAG])
     os.environ["GAITJAX_DETERMINISTIC"] = "1"
 

@@ -149,18 +149,20 @@ def terrain_params(pair_ids, *, default: str = "linoleum") -> tuple[ModelParam, 
     def traverse(mx, a):  # the floor rises toward +y: gravity tilts toward -y, R_x(-a) g
         return mx.replace(opt=mx.opt.replace(gravity=_rot_x(-a).astype(mx.opt.gravity.dtype) @ mx.opt.gravity))
 
+    # where each property lives on the floor pairs: (mjx.Model field, its columns)
+    fields = {"friction": ("pair_friction", (0, 1)), "timeconst": ("pair_solref", (0,)),
+              "dampratio": ("pair_solref", (1,))}
+
     def override(name):
+        if name not in fields:
+            return lambda mx, v: mx  # roughness: applied per tick by Ground.update
+        field, cols = fields[name]
+
         def apply(mx, v):
-            if name == "friction":
-                cur = mx.pair_friction[ids, 0]
-                mu = jnp.where(v >= 0, v, cur).astype(mx.pair_friction.dtype)
-                return mx.replace(pair_friction=mx.pair_friction.at[ids, 0].set(mu).at[ids, 1].set(mu))
-            if name in ("timeconst", "dampratio"):
-                col = 0 if name == "timeconst" else 1
-                cur = mx.pair_solref[ids, col]
-                val = jnp.where(v >= 0, v, cur).astype(mx.pair_solref.dtype)
-                return mx.replace(pair_solref=mx.pair_solref.at[ids, col].set(val))
-            return mx  # roughness: applied per tick by Ground.update
+            a = getattr(mx, field)
+            for c in cols:  # v where it is 0 or more, else what terrain.kind set
+                a = a.at[ids, c].set(jnp.where(v >= 0, v, a[ids, c]).astype(a.dtype))
+            return mx.replace(**{field: a})
 
         return apply
 
