@@ -2,14 +2,59 @@
 same compiled evaluator: one robot, one gait, one horizon, one batch size (BATCH)."""
 
 import os
+import tempfile
 
-os.environ.setdefault("GAITJAX_CACHE", "off")
+# One XLA compilation cache for the whole test run, shared by both xdist workers, the CLI
+# subprocesses and the notebook kernels (they inherit the environment): a program compiled by
+# one test (the same robot, gait, horizon and batch) is loaded by the others instead of being
+# compiled again. It lives in a folder of this run only, so no test reads a user's cache or an
+# earlier run's, and the measured rollout rates the CLI stores next to it start empty. A
+# GAITJAX_CACHE set by the caller (``off`` included) is kept.
+#: the run's cache folder where this process made it (removed when the run ends), else None
+_RUN_CACHE = None
+if "GAITJAX_CACHE" not in os.environ:
+    _RUN_CACHE = tempfile.mkdtemp(prefix="gaitjax-tests-")
+    os.environ["GAITJAX_CACHE"] = os.path.join(_RUN_CACHE, "xla")
 # before any test module imports mujoco: gaitjax chooses the offscreen OpenGL platform (EGL,
 # OSMesa or none) at import, and mujoco reads it at its first import
 import gaitjax  # noqa: E402,F401
 
 import numpy as np
 import pytest
+
+from gaitjax.runtime import enable_compile_cache  # noqa: E402
+
+enable_compile_cache()  # the in-process compiles too (the CLI turns it on for itself)
+
+#: test files that take minutes (compiles of their own), run first: the xdist scheduler then
+#: hands the many short files out last, and the two workers finish together (without this the
+#: scheduler orders files by their number of tests, and a few long files of few tests end the run
+#: on one worker). Measured on the 2-core CPU; a stale order only costs balance.
+LONG_FILES = ("test_every_robot.py", "test_notebooks.py", "test_optimize.py", "test_sweep_faults.py",
+              "test_replicates.py", "test_biped_rollout.py", "test_study_intervals.py",
+              "test_first_contact.py", "test_byo_robot.py", "test_bad_inputs.py", "test_rise.py",
+              "test_mjx_vs_c.py", "test_rhex_table1.py", "test_sharding.py")
+
+
+def pytest_configure(config):
+    if hasattr(config.option, "loadscopereorder"):
+        config.option.loadscopereorder = False  # keep the order below (pytest-xdist's --dist loadfile)
+
+
+def pytest_unconfigure(config):
+    # the process that made the run's cache folder removes it (the xdist workers inherit the
+    # variable, so theirs is None); nothing of it outlives the run
+    if _RUN_CACHE is not None:
+        import shutil
+
+        shutil.rmtree(_RUN_CACHE, ignore_errors=True)
+
+
+def pytest_collection_modifyitems(config, items):
+    def rank(item):
+        name = item.path.name
+        return LONG_FILES.index(name) if name in LONG_FILES else len(LONG_FILES)
+    items.sort(key=rank)  # stable: the tests of a file keep their order
 
 #: the one horizon and batch size every physics test uses (one compile for the whole suite)
 DURATION, SETTLE, BATCH = 2.0, 0.5, 8
