@@ -124,9 +124,11 @@ def reference_minima(ref: str, gm: dict) -> dict:
 def replicate_cost(mean: float, survival: float, opt: dict) -> float:
     """A re-evaluated best's value of the optimiser's cost from its mean over the survivors and
     its survival (the ``mean`` objective: mean x (1 + penalty x fraction failed))."""
+    from gaitjax.optimize.run import survival_penalised
+
     if opt.get("objective", "mean") != "mean" or not np.isfinite(mean):
         return float("nan") if np.isfinite(mean) else float("inf")
-    return float(mean) * (1.0 + float(opt.get("survival_penalty", 1.0)) * (1.0 - float(survival)))
+    return float(survival_penalised(float(mean), float(survival), float(opt.get("survival_penalty", 1.0))))
 
 
 def runs_of(path: str) -> dict:

@@ -473,6 +473,12 @@ def replicate_rows(spec: Spec, flat: dict, rows: np.ndarray):
     return rep, replicate_keys(spec.seed, rr, ri)
 
 
+def survival_penalised(stat, survival, penalty: float = 1.0):
+    """A statistic over the surviving replicates made a cost: ``stat x (1 + penalty x fraction
+    failed)`` (the ``mean`` and ``median`` objectives; arrays or scalars)."""
+    return stat * (1.0 + penalty * (1.0 - survival))
+
+
 def replicate_objective(costs: np.ndarray, alive: np.ndarray, objective: str = "mean",
                         quantile: float = 0.75, penalty: float = 1.0) -> np.ndarray:
     """One cost per sample from its replicates' costs ``(k, n)`` (``alive``: not failed).
@@ -494,7 +500,7 @@ def replicate_objective(costs: np.ndarray, alive: np.ndarray, objective: str = "
         else:
             stat = np.where(ok, c, 0.0).sum(-1) / n_ok
     surv = np.asarray(alive, bool).mean(-1)
-    return np.where(n_ok > 0, stat * (1.0 + penalty * (1.0 - surv)), np.inf)
+    return np.where(n_ok > 0, survival_penalised(stat, surv, penalty), np.inf)
 
 
 def reduce_samples(mets: dict, k: int, spec: Spec, metric_specs) -> dict:
@@ -588,7 +594,7 @@ def _reevaluate(spec: Spec, bev, jobs, names, per_device: int, counters, seed: i
     red = stats.reduce_replicates(np.where(ok, cost, 0.0), ok, resamples=resamples, seed=seed,
                                   level=level)
     survival = alive.mean(axis=1)
-    score = red["mean"] * (1.0 + spec.optimize.survival_penalty * (1.0 - survival))
+    score = survival_penalised(red["mean"], survival, spec.optimize.survival_penalty)
     return red, survival, np.where(np.isfinite(score), score, np.inf)
 
 
