@@ -14,8 +14,9 @@
 
 A replicated file (``[replicates]``) shows ``stat`` of each cell over its surviving replicates
 (``mean``, ``median``, ``std``, ``survival`` or ``ci``, the width of the interval of the mean):
-cells whose survival is below ``min_survival`` are hatched (and never starred), the 50 %
-survival contour is drawn, and each panel's best cell is given with its confidence interval.
+cells whose survival is below ``min_survival`` are hatched (and never starred; a line plot
+rings those points instead), the 50 % survival contour is drawn, and each panel's best cell is
+given with its confidence interval.
 
 Only the object-oriented matplotlib API is used (``Figure`` + Agg canvas): no pyplot, no global
 state, so it is safe in notebooks and headless.
@@ -49,6 +50,8 @@ PENDING_HATCH = "////"
 PENDING_HATCH_COLOR = "#9a9a9a"
 #: Hatch over cells whose survival is below the threshold, and the survival contour's colour.
 LOW_SURVIVAL_HATCH = "xx"
+#: the marker of a line plot's points below the survival threshold (a heat map hatches them)
+LOW_SURVIVAL_MARKER = dict(marker="o", ms=9, mfc="white", mew=1.5)
 SURVIVAL_CONTOUR_COLOR = "#ff7f0e"
 #: Automatic log colour scale when the finite values span more than this factor.
 LOG_SPAN = 20.0
@@ -111,6 +114,10 @@ def _legend_handles(d: Results, present: set[int], style: str, star: bool) -> li
         for cat, label in ((CAT_FAILED, fail), (CAT_NONFINITE, nonfin), (CAT_PENDING, pend)):
             if cat in present:
                 h.append(Line2D([], [], ls="none", **_MARKERS[cat], label=label))
+    if d.survival is not None and style == "markers" and d.stat != "survival" \
+            and (d.survival < d.min_survival).any():
+        h.append(Line2D([], [], ls="none", **LOW_SURVIVAL_MARKER, mec="black",
+                        label=f"survival < {d.min_survival:.0%} (mean of its survivors)"))
     if d.survival is not None and style == "cells":
         if d.stat != "survival" and (d.survival < d.min_survival).any():
             h.append(Patch(facecolor="none", edgecolor="black", hatch=LOW_SURVIVAL_HATCH,
@@ -307,6 +314,7 @@ def _line_figure(d: Results, xi: int, others: list[int], minima: list[PanelMin],
     pos = ax_x.positions
     vals = np.transpose(d.values, perm)[..., order]
     cat = np.transpose(d.category, perm)[..., order]
+    surv = None if d.survival is None else np.transpose(d.survival, perm)[..., order]
     los = None if d.lo is None else np.transpose(d.lo, perm)[..., order]
     his = None if d.hi is None else np.transpose(d.hi, perm)[..., order]
     panels = panels_of(d, others)
@@ -344,6 +352,11 @@ def _line_figure(d: Results, xi: int, others: list[int], minima: list[PanelMin],
                             capsize=3, lw=1)
             else:
                 ax.fill_between(xs, lo_, hi_, color=color, alpha=0.2, lw=0)
+        if d.survival is not None and d.stat != "survival":  # kept, but shown as weak
+            low = (c == CAT_OK) & (surv[combo] < d.min_survival)
+            if low.any():
+                ax.plot(xs[low], good[low], ls="none", **LOW_SURVIVAL_MARKER, mec=color,
+                        gid="low-survival", zorder=4)
         if strip is not None:
             for cat_id, style in _MARKERS.items():
                 sel = c == cat_id

@@ -274,3 +274,31 @@ def test_minimum_figure_colours_the_landscape_near_the_least_value():
     norm, clipped = near_minimum_norm(np.array([-1.0, 0.0, 40.0]))
     assert not clipped and (norm.vmin, norm.vmax) == (-1.0, 40.0)
     assert near_minimum_norm(np.array([])) == (None, False)
+
+
+def test_line_plot_rings_the_points_below_the_survival_threshold(tmp_path):
+    """A replicated 1-D file: the cell with 1 of 4 survivors keeps its survivor's mean on the
+    line, drawn as a ring (a heat map hatches it), is never the starred best although its mean
+    is the lowest, and the legend says what the ring means; with a threshold under its survival
+    it is an ordinary point."""
+    spec = parse_spec(HEAD + PERIOD + "[replicates]\nn = 4\n", FakeRegistry(), path="r.toml")
+    per = np.repeat(spec.axes[0].values[:, None], 4, axis=1)
+    cot = (1.0 + (per - 0.45) ** 2 + 0.01 * np.arange(4)[None]).astype(np.float32)
+    failed = np.zeros(spec.run_shape, bool)
+    failed[2, :3] = True  # 0.35 s: one survivor
+    cot[2, 3] = 0.5  # ... and the lowest mean of all
+    path = tmp_path / "rep_line.h5"
+    with open_store(path, spec, METRICS, {"test": "1"}) as st:
+        st.write(np.arange(cot.size), {"cot": cot.reshape(-1), "speed": (1.0 / cot).reshape(-1),
+                                        "failed": failed.reshape(-1)})
+    fig, minima = make_figure(path)
+    rings = [ln for ln in fig.axes[0].get_lines() if ln.get_gid() == "low-survival"]
+    assert [tuple(ln.get_xdata()) for ln in rings] == [(0.35,)]
+    assert rings[0].get_ydata()[0] == pytest.approx(0.5)
+    assert minima[0].point["ellipse.period"] == pytest.approx(0.45)
+    _, star = stars(fig)[0]
+    assert star.get_xdata()[0] == pytest.approx(0.45)
+    labels = [t.get_text() for lg in fig.legends for t in lg.get_texts()]
+    assert any(t.startswith("survival < 50%") for t in labels)
+    fig, _ = make_figure(path, min_survival=0.2)
+    assert not [ln for ln in fig.axes[0].get_lines() if ln.get_gid() == "low-survival"]
