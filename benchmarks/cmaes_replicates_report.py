@@ -128,7 +128,7 @@ def replicate_cost(mean: float, survival: float, opt: dict) -> float:
 
     if opt.get("objective", "mean") != "mean" or not np.isfinite(mean):
         return float("nan") if np.isfinite(mean) else float("inf")
-    return float(survival_penalised(float(mean), float(survival), float(opt.get("survival_penalty", 1.0))))
+    return survival_penalised(float(mean), float(survival), float(opt.get("survival_penalty", 1.0)))
 
 
 def runs_of(path: str) -> dict:

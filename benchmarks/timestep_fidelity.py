@@ -31,31 +31,24 @@ import subprocess
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-
-
 def _one(spec: str, timestep: float, out: str, seed: int | None, chunk: int | None) -> int:
     """In this process: the spec's robot with ``opt.timestep = timestep``, then the sweep."""
+    import copy
     import dataclasses
     import tomllib
-
-    import mujoco
 
     from gaitjax import robots
     from gaitjax.cli import main
 
     name = tomllib.loads(Path(spec).read_text())["robot"]
     r = robots.get_robot(name)
-    model = mujoco.MjModel.from_xml_path(str(r.path))
+    model = copy.deepcopy(r.mj_model)
     model.opt.timestep = timestep
     clone = dataclasses.replace(r)
     clone.__dict__["mj_model"] = model  # the cached property, filled before anything reads it
     robots.ROBOTS[name] = clone
-    from gaitjax.registry import get_evaluator
-
-    ev = get_evaluator(name, tomllib.loads(Path(spec).read_text())["gait"], 1.0, 0.0)
-    print(f"timestep_fidelity: {name} at opt.timestep = {ev.dt:g} s ({ev.n_steps} steps a simulated "
-          "second, the control tick the same)", flush=True)
+    print(f"timestep_fidelity: {name} at opt.timestep = {timestep:g} s ({round(1.0 / timestep)} steps "
+          "a simulated second, the control tick the same)", flush=True)
     args = ["sweep", spec, "-o", out, "-q"]
     if seed is not None:
         args += ["--seed", str(seed)]
@@ -73,8 +66,10 @@ def _summary(a: str, b: str) -> dict:
 
 def _minima(path: str) -> list[str]:
     """Each panel's minimum of the mean CoT over survivors (cells surviving >= 50 %), named."""
-    from gaitjax.store.panels import panel_minima
+    from gaitjax.analysis import cell_gait
+    from gaitjax.store.panels import load_results, panel_minima
 
+    attrs = load_results(path, "cot", "mean").attrs
     out = []
     for pm in panel_minima(path, "cot", stat="mean", min_survival=0.5):
         label = ", ".join(f"{v}" for v in pm.panel.values()) or "all"
@@ -83,13 +78,8 @@ def _minima(path: str) -> list[str]:
             continue
         where = ", ".join(f"{k.split('.')[-1]} {v:.3g}" for k, v in pm.point.items()
                           if k not in pm.panel and not isinstance(v, str))
-        kind = ""
-        if {"ellipse.lag"} <= set(pm.point) and "ellipse.symmetry" in pm.panel:
-            from gaitjax.gaits.ellipse import gait_name
-
-            s = 1.0 if pm.panel["ellipse.symmetry"] == "antisymmetric" else 0.0
-            kind = f", {gait_name(s, pm.point['ellipse.lag'])}"
-        out.append(f"{label}: {pm.value:.4g} at {where}{kind}")
+        kind = cell_gait(pm.point, attrs)
+        out.append(f"{label}: {pm.value:.4g} at {where}{', ' + kind if kind else ''}")
     return out
 
 

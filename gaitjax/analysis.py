@@ -52,6 +52,20 @@ def connected_regions(mask: np.ndarray, wrap_y: bool = False) -> list[np.ndarray
     return [labels == i for i in order]
 
 
+def cell_gait(point: dict, attrs: dict) -> str:
+    """The gait a cell of an ellipse-gait file commands (:func:`gaitjax.gaits.ellipse.gait_name`),
+    from its ``point`` (axis -> value or label) and the file's attributes (the spec's ``[fixed]``
+    symmetry where it is not an axis); "" for other gaits or without a lag."""
+    if attrs.get("gait") != "ellipse" or "ellipse.lag" not in point:
+        return ""
+    from gaitjax.gaits.ellipse import gait_name
+
+    sym = point.get("ellipse.symmetry", attrs.get("spec_content", {}).get("fixed", {}).get(
+        "ellipse.symmetry", 1.0))
+    sym = {"symmetric": 0.0, "antisymmetric": 1.0}.get(sym, sym)
+    return gait_name(float(sym), point["ellipse.lag"])
+
+
 def low_cost_regions(path, metric: str = "cot", factor: float = 2.0, x: str | None = None,
                      y: str | None = None, min_size: int = 1, stat: str | None = None,
                      min_survival: float = 0.5) -> list[Region]:
@@ -66,7 +80,6 @@ def low_cost_regions(path, metric: str = "cot", factor: float = 2.0, x: str | No
     upper end (cells the replicates cannot tell from the best).
     """
     from gaitjax.errors import UserError
-    from gaitjax.gaits.ellipse import gait_name
 
     if not factor > 0:
         raise UserError(f"--factor must be > 0 (cells within factor x the minimum), got {factor:g}")
@@ -108,12 +121,7 @@ def low_cost_regions(path, metric: str = "cot", factor: float = 2.0, x: str | No
             masked = np.where(comp, grid, np.inf)
             i, j = np.unravel_index(np.argmin(masked), masked.shape)
             point = dict(panel, **{x: float(axes[x][i]), y: float(axes[y][j])})
-            gait = ""
-            if attrs.get("gait") == "ellipse" and "ellipse.lag" in point:
-                sym = point.get("ellipse.symmetry", attrs.get("spec_content", {}).get("fixed", {}).get(
-                    "ellipse.symmetry", 1.0))
-                sym = {"symmetric": 0.0, "antisymmetric": 1.0}.get(sym, sym)
-                gait = gait_name(float(sym), point["ellipse.lag"])
+            gait = cell_gait(point, attrs)
             lo = hi = surv = None
             plausible = 0
             if d.lo is not None:

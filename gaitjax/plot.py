@@ -114,12 +114,12 @@ def _legend_handles(d: Results, present: set[int], style: str, star: bool) -> li
         for cat, label in ((CAT_FAILED, fail), (CAT_NONFINITE, nonfin), (CAT_PENDING, pend)):
             if cat in present:
                 h.append(Line2D([], [], ls="none", **_MARKERS[cat], label=label))
-    if d.survival is not None and style == "markers" and d.stat != "survival" \
-            and (d.survival < d.min_survival).any():
+    low = d.survival is not None and d.stat != "survival" and bool((d.survival < d.min_survival).any())
+    if low and style == "markers":
         h.append(Line2D([], [], ls="none", **LOW_SURVIVAL_MARKER, mec="black",
                         label=f"survival < {d.min_survival:.0%} (mean of its survivors)"))
     if d.survival is not None and style == "cells":
-        if d.stat != "survival" and (d.survival < d.min_survival).any():
+        if low:
             h.append(Patch(facecolor="none", edgecolor="black", hatch=LOW_SURVIVAL_HATCH,
                            label=f"survival < {d.min_survival:.0%}"))
         if (d.survival < 0.5).any() and (d.survival >= 0.5).any():
