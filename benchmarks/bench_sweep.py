@@ -43,6 +43,7 @@ os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "2")
 import numpy as np  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # benchmarks/model_variants.py
 T_START = time.time()
 
 # The benchmarked gait: a trot (antisymmetric, fore-leg lag pi), period 0.33 s, others default.
@@ -182,11 +183,14 @@ class Budget:
 # ---------------------------------------------------------------------------------------------
 # (d) end to end: the CLI as a subprocess
 # ---------------------------------------------------------------------------------------------
-def measure_e2e(args, rec: Recorder, budget: Budget):
+def measure_e2e(args, rec: Recorder, budget: Budget, cache: str = "off", label: str = ""):
+    """One CLI sweep as a subprocess; ``cache`` is its GAITJAX_CACHE (``off``: every compile from
+    scratch; a folder: XLA's persistent cache there, cold when empty, warm when filled)."""
     spec_path = Path(args.e2e_spec)
     if not spec_path.is_absolute():
         spec_path = (REPO / spec_path) if (REPO / spec_path).exists() else spec_path.resolve()
-    r = {"kind": "e2e", "method": "gaitjax CLI sweep (subprocess, end to end)", "spec": str(args.e2e_spec)}
+    r = {"kind": "e2e", "method": "gaitjax CLI sweep (subprocess, end to end)" + (f", {label}" if label else ""),
+         "spec": str(args.e2e_spec), "cache": cache}
     try:
         from gaitjax.registry import REGISTRY
         from gaitjax.robots import get_robot
@@ -209,7 +213,7 @@ def measure_e2e(args, rec: Recorder, budget: Budget):
     for p in (h5, png):  # the CLI resumes a file of the same spec: start from nothing
         if p.exists():
             p.unlink()
-    env = dict(os.environ, GAITJAX_CACHE="off", PYTHONUNBUFFERED="1")
+    env = dict(os.environ, GAITJAX_CACHE=cache, PYTHONUNBUFFERED="1")
     pp = env.get("PYTHONPATH", "")
     if str(REPO) not in pp.split(os.pathsep):
         env["PYTHONPATH"] = os.pathsep.join([p for p in (pp, str(REPO)) if p])
@@ -265,7 +269,20 @@ class Setup:
         from gaitjax import rollout as R
 
         self.jax, self.jnp, self.R = jax, jnp, R
-        if args.solver_iterations or args.ls_iterations:
+        self.variant = None
+        if args.variant:
+            # one lever of the speed issue: the robot with a variant of its model
+            # (benchmarks/model_variants.py), before any Evaluator or C-engine copy is made
+            import model_variants as mv
+
+            from gaitjax.gaits import get_gait
+            from gaitjax.robots import get_robot
+
+            self.variant = mv.parse(args.variant)
+            robot = mv.apply(get_robot(args.robot), self.variant)
+            self.constraint_rows = mv.constraint_rows(robot.mj_model)
+            self.ev = R.Evaluator(robot, get_gait("ellipse", robot), float(args.duration), float(args.settle))
+        elif args.solver_iterations or args.ls_iterations:
             # where the time goes: the same model with fewer constraint-solver iterations (the
             # robot's MjModel is changed in place, before any Evaluator or C-engine copy is made)
             from gaitjax.gaits import get_gait
@@ -283,7 +300,12 @@ class Setup:
 
             self.ev = get_evaluator(args.robot, "ellipse", float(args.duration), float(args.settle))
         m = self.ev.robot.mj_model
-        self.solver = {"iterations": int(m.opt.iterations), "ls_iterations": int(m.opt.ls_iterations)}
+        self.solver = {"iterations": int(m.opt.iterations), "ls_iterations": int(m.opt.ls_iterations),
+                       "solver": int(m.opt.solver), "timestep": float(m.opt.timestep)}
+        if self.variant is None:
+            import model_variants as mv
+
+            self.constraint_rows = mv.constraint_rows(m)
         self.bare_ctrl = args.bare_ctrl
         self.replay_ctrl = None  # (n_steps, nu) recorded torques of one gaitjax rollout
         self.n_steps = self.ev.n_steps
@@ -620,7 +642,8 @@ def table(doc: dict) -> str:
         if "compile_s" in r:
             comp = f"{r['trace_lower_s']:.1f}+{r['compile_s']:.1f}"
         elif kind == "e2e" and "cli_compile_and_run_s" in r:
-            note = (note + " " if note else "") + f"wall {r.get('wall_s', 0):.1f} s, CLI compile+run {r['cli_compile_and_run_s']:.1f} s"
+            note = (note + " " if note else "") + f"wall {r.get('wall_s', 0):.1f} s, CLI compile+run {r['cli_compile_and_run_s']:.1f} s" + (
+                f" (compile {r['cli_compile_s']:.1f} s)" if "cli_compile_s" in r else "")
         elif kind == "e2e" and "wall_s" in r:
             note = (note + " " if note else "") + f"wall {r['wall_s']:.1f} s"
         over = "-"
@@ -642,7 +665,9 @@ def table(doc: dict) -> str:
             f"mujoco-mjx {h.get('mujoco-mjx', '?')}, numpy {h.get('numpy', '?')}, python {h.get('python', '?')}; "
             f"commit {h.get('git_commit', '?')}",
             f"horizon {h.get('duration_s', '?')} s = {h.get('n_steps', '?')} steps; trot period 0.33 s; "
-            f"solver {h.get('solver', '?')}; bare ctrl: {h.get('bare_ctrl', 'mean')}; "
+            f"solver {h.get('solver', '?')}; variant {h.get('variant', 'base')}; "
+            f"constraint rows {h.get('constraint_rows', '?')}; XLA_FLAGS {h.get('xla_flags', '') or '-'}; "
+            f"bare ctrl: {h.get('bare_ctrl', 'mean')}; "
             "steps/s = batch * steps / median; compile = trace+lower + XLA compile; "
             "peak dev mem is the process-wide peak so far"]
     foot = []
@@ -653,6 +678,36 @@ def table(doc: dict) -> str:
             foot.append(f"{kind}: largest batch measured {max(done) if done else 'none'}; "
                         + (f"out of memory at {min(oom)}" if oom else "no out-of-memory error"))
     return "\n".join(head) + "\n\n" + "\n".join(rows) + ("\n\n" + "\n".join(foot) if foot else "")
+
+
+def levers_table(docs: list[dict]) -> str:
+    """One row per (variant, batch) of several runs' gaitjax measurements, against the first
+    run's at the same batch (the baseline of a lever table: run it in the same call)."""
+    rows = ["| variant | constraint rows | solver (iterations / ls) | batch | gaitjax steps/s | against the first "
+            "| compile s | trot: failed, mean speed, median CoT |",
+            "|---|---:|---|---:|---:|---:|---:|---|"]
+    base = {}
+    for i, doc in enumerate(docs):
+        h = doc.get("header", {})
+        sol = h.get("solver", {})
+        rws = h.get("constraint_rows", {})
+        var = h.get("variant", "base") + (f" [XLA_FLAGS {h['xla_flags']}]" if h.get("xla_flags") else "")
+        for r in doc.get("results", []):
+            if r.get("kind") != "gaitjax" or "steps_per_s" not in r:
+                continue
+            b = r["batch"]
+            if i == 0:
+                base.setdefault(b, r["steps_per_s"])
+            ratio = f"{r['steps_per_s'] / base[b]:.3f}x" if b in base else "-"
+            med = r.get("cot_median_finite")
+            trot = (f"{100 * r.get('frac_failed', float('nan')):.1f} %, {r.get('speed_mean', float('nan')):.3f} m/s, "
+                    + (f"{med:.2f}" if med is not None else "-"))
+            sname = {0: "PGS", 1: "CG", 2: "Newton"}.get(sol.get("solver"), sol.get("solver", "?"))
+            rows.append(f"| {var} | {rws.get('total', '?')} | {sname} "
+                        f"({sol.get('iterations', '?')} / {sol.get('ls_iterations', '?')}) | {b} | "
+                        f"{_fmt_rate(r['steps_per_s'])} | {ratio} | {r.get('trace_lower_s', 0):.1f}+"
+                        f"{r.get('compile_s', 0):.1f} | {trot} |")
+    return "\n".join(rows)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -670,6 +725,8 @@ def parse_args(argv=None):
                    help="override the model's constraint-solver iterations (0: the model's own)")
     p.add_argument("--ls-iterations", type=int, default=0,
                    help="override the model's line-search iterations (0: the model's own)")
+    p.add_argument("--variant", default=None,
+                   help="NAME:EDIT[;EDIT...], a variant of the robot's model (benchmarks/model_variants.py)")
     p.add_argument("--bare-ctrl", choices=("replay", "mean"), default="replay",
                    help="bare baseline's controls: open-loop replay of a recorded trot, or its mean torque held")
     p.add_argument("--nthread", type=int, default=16)
@@ -678,19 +735,36 @@ def parse_args(argv=None):
     p.add_argument("--e2e-spec", default="sweeps/minitaur_refined.toml")
     p.add_argument("--e2e-timeout", type=float, default=240.0)
     p.add_argument("--kinds", default="e2e,cengine,gaitjax,bare",
-                   help="comma list of e2e, cengine, gaitjax, bare")
+                   help="comma list of e2e, e2e-cache (the CLI with an empty, then a filled compile cache), "
+                        "cengine, gaitjax, bare")
     p.add_argument("--deadline", type=float, default=None, help="unix time after which nothing new starts")
     p.add_argument("--budget", type=float, default=None, help="seconds from start (alternative to --deadline)")
     p.add_argument("--out", default="bench_sweep.json")
     p.add_argument("--out-dir", default=None, help="folder for the e2e .h5/.png (default: that of --out)")
     p.add_argument("--table", metavar="JSON", help="only print the table of a saved --out file")
+    p.add_argument("--levers", metavar="JSON", nargs="+",
+                   help="only print one table of several saved runs (variants), against the first")
     return p.parse_args(argv)
 
 
 def main(argv=None) -> int:
     args = parse_args(argv)
+    if args.variant:  # its XLA flags must be set before JAX starts
+        import model_variants as mv
+
+        try:
+            v = mv.parse(args.variant)
+        except mv.VariantError as e:
+            print(f"bench_sweep: error: {e}", file=sys.stderr)
+            return 2
+        flags = mv.xla_flags(v)
+        if flags:
+            os.environ["XLA_FLAGS"] = " ".join([os.environ.get("XLA_FLAGS", "")] + flags).strip()
     if args.table:
         print(table(json.load(open(args.table))))
+        return 0
+    if args.levers:
+        print(levers_table([json.load(open(f)) for f in args.levers]))
         return 0
     deadline = float("inf")
     if args.deadline is not None:
@@ -714,6 +788,12 @@ def main(argv=None) -> int:
     # (d) first, before this process takes the accelerator
     if "e2e" in kinds:
         measure_e2e(args, rec, budget)
+    if "e2e-cache" in kinds:  # the persistent compile cache: an empty folder, then the same again
+        import tempfile
+
+        cache = tempfile.mkdtemp(prefix="gaitjax-xla-")
+        measure_e2e(args, rec, budget, cache, "compile cache empty (cold)")
+        measure_e2e(args, rec, budget, cache, "compile cache filled by the run before (warm)")
 
     if not kinds & {"cengine", "gaitjax", "bare"}:
         header["total_wall_s"] = time.time() - T_START
@@ -729,7 +809,9 @@ def main(argv=None) -> int:
     header.update(jax_info())
     log(f"JAX {header.get('jax_version')} on {header.get('device_kind')} ({header.get('jax_backend')})")
     S = Setup(args)
-    header.update(n_steps=S.n_steps, dt=S.ev.dt, solver=S.solver, bare_ctrl=args.bare_ctrl)
+    header.update(n_steps=S.n_steps, dt=S.ev.dt, solver=S.solver, bare_ctrl=args.bare_ctrl,
+                  variant=S.variant.label if S.variant else "base", constraint_rows=S.constraint_rows,
+                  xla_flags=os.environ.get("XLA_FLAGS", ""))
     rec._write()
     log(f"Evaluator ready: {S.n_steps} steps of {S.ev.dt:g} s; "
         + ("no deadline" if math.isinf(deadline) else f"{budget.left():.0f}s left"))

@@ -1,0 +1,81 @@
+#!/bin/bash
+# The speed issue's levers, one change at a time, on one GPU: each variant of the robot's model
+# (benchmarks/model_variants.py) through bench_sweep.py in its own process (so that a variant's
+# XLA flags apply), the first variant the baseline of the same call; then one table of them all.
+# PHASE=fidelity runs benchmarks/variant_fidelity.py on the GPU-sized spec for FID_VARIANTS;
+# PHASE=e2e the refined study end to end with the compile cache empty, then filled.
+#
+# usage (repo root, carry [".whl"]):  PHASE=speed OUT=out bash benchmarks/run_gpu_levers.sh
+# env (defaults): PHASE=speed (speed, fidelity, e2e, or several: "speed e2e"), ROBOT=minitaur,
+#   BATCHES=32768, DURATION=1.0, REPS=1, VARIANTS (one per line; the first the baseline),
+#   FID_SPEC=sweeps/minitaur_fidelity_gpu.toml, FID_VARIANTS (one per line), SITE=/tmp/site.
+set -u
+cd "$(dirname "$0")/.." || exit 1
+OUT=${OUT:?set OUT to the folder whose files come back}
+mkdir -p "$OUT"
+SITE=${SITE:-/tmp/site}
+PHASE=${PHASE:-speed}
+ROBOT=${ROBOT:-minitaur}
+BATCHES=${BATCHES:-32768}
+DURATION=${DURATION:-1.0}
+REPS=${REPS:-1}
+VARIANTS=${VARIANTS:-"base
+it3:opt.iterations=3
+it2:opt.iterations=2
+it1:opt.iterations=1
+ls3:opt.ls_iterations=3
+ls2:opt.ls_iterations=2
+cg:opt.solver=CG
+nofl:frictionloss=0
+torso1:pair_condim=torso_*:1
+notorso:drop_pairs=torso_*
+triton:xla=--xla_gpu_triton_gemm_any=true
+lhs:xla=--xla_gpu_enable_latency_hiding_scheduler=true"}
+FID_SPEC=${FID_SPEC:-sweeps/minitaur_fidelity_gpu.toml}
+FID_VARIANTS=${FID_VARIANTS:-"ls3:opt.ls_iterations=3
+nofl:frictionloss=0
+torso1:pair_condim=torso_*:1"}
+export PYTHONUNBUFFERED=1 TF_CPP_MIN_LOG_LEVEL=2
+if ls .whl/*.whl >/dev/null 2>&1; then
+  python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade --target "$SITE" .whl/*.whl \
+    2>&1 | grep -v "Running pip as the 'root' user"
+  export PYTHONPATH=$SITE:$PWD
+else
+  export PYTHONPATH=$PWD
+fi
+nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader 2>&1
+quiet() { grep -v -i -e "failed to import warp" -e "failed to import mujoco_warp" -e '^{' -e '^# {'; }
+
+for phase in $PHASE; do
+  case "$phase" in
+  speed)
+    files=()
+    i=0
+    while IFS= read -r v; do
+      [ -z "$v" ] && continue
+      name=${v%%:*}
+      kinds=gaitjax
+      [ $i = 0 ] && kinds=gaitjax,bare  # the baseline also against the bare physics scan
+      echo "== $ROBOT, variant $v"
+      python3 benchmarks/bench_sweep.py --robot "$ROBOT" --kinds "$kinds" --batches "$BATCHES" \
+        --duration "$DURATION" --reps "$REPS" --variant "$v" --out "$OUT/lever_${ROBOT}_${name}.json" 2>&1 \
+        | quiet | grep -e '^| gaitjax' -e '^| bare' -e 'rror'
+      files+=("$OUT/lever_${ROBOT}_${name}.json")
+      i=$((i + 1))
+    done <<< "$VARIANTS"
+    python3 benchmarks/bench_sweep.py --levers "${files[@]}" | tee "$OUT/levers_${ROBOT}.md"
+    ;;
+  fidelity)
+    args=()
+    while IFS= read -r v; do [ -n "$v" ] && args+=(--variant "$v"); done <<< "$FID_VARIANTS"
+    python3 benchmarks/variant_fidelity.py "$FID_SPEC" --out "$OUT/fidelity" "${args[@]}" 2>&1 | quiet \
+      | grep -v -e '^gaitjax: file' -e 'estimated time' | tee "$OUT/fidelity.log" | tail -20
+    ;;
+  e2e)
+    python3 benchmarks/bench_sweep.py --kinds e2e-cache --e2e-spec sweeps/minitaur_refined.toml \
+      --out "$OUT/e2e_cache.json" --out-dir "$OUT/e2e" 2>&1 | quiet | tail -6
+    ;;
+  *) echo "unknown PHASE $phase"; exit 2 ;;
+  esac
+done
+ls -la "$OUT"
