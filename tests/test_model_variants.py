@@ -1,0 +1,89 @@
+"""The speed levers' model variants (``benchmarks/model_variants.py``): the grammar, what each
+edit does to the model and to the constraint rows MJX allocates, and that the shipped robot is
+left untouched. No MJX compile: only ``mjx.make_data`` and the compiled MjModel."""
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gaitjax import robots
+
+
+@pytest.fixture(scope="module")
+def mv():
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "model_variants.py"
+    spec = importlib.util.spec_from_file_location("model_variants", path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod  # its dataclass resolves annotations through sys.modules
+    spec.loader.exec_module(mod)
+    yield mod
+    sys.modules.pop(spec.name, None)
+
+
+@pytest.fixture(scope="module")
+def minitaur():
+    return robots.get_robot("minitaur")
+
+
+def _rows(mv, robot, text):
+    return mv.constraint_rows(mv.build_model(robot, mv.parse(text)))
+
+
+@pytest.mark.parametrize("text, needle", [
+    (":opt.iterations=2", "name"),
+    ("x:opt.iterations", "KEY=VALUE"),
+    ("x:opt.itertions=2", "itertions"),
+    ("x:solref=0.02", "solref"),
+])
+def test_bad_grammar_is_refused_by_name(mv, text, needle):
+    with pytest.raises(mv.VariantError, match=needle):
+        mv.parse(text)
+
+
+def test_parse_keeps_edits_in_order_and_splits_xla_flags(mv):
+    v = mv.parse("lean: frictionloss=0 ; opt.ls_iterations=3;xla=--a=1,--b=2")
+    assert v.name == "lean"
+    assert v.edits == (("frictionloss", "0"), ("opt.ls_iterations", "3"), ("xla", "--a=1,--b=2"))
+    assert mv.xla_flags(v) == ["--a=1", "--b=2"]
+    assert mv.parse("base").edits == ()
+
+
+def test_edits_that_match_nothing_are_refused(mv, minitaur):
+    for text in ("x:drop_pairs=nosuch_*", "x:pair_condim=nosuch_*:1", "x:pair_condim=torso_*:one",
+                 "x:limits_off=nosuch", "x:opt.solver=PGS", "x:frictionloss=lots"):
+        with pytest.raises(mv.VariantError):
+            mv.build_model(minitaur, mv.parse(text))
+    with pytest.raises(mv.VariantError, match="no friction loss"):
+        mv.build_model(robots.get_robot("rhex"), mv.parse("x:frictionloss=0"))
+
+
+def test_option_edits_set_the_model_and_leave_the_robot_alone(mv, minitaur):
+    before = (minitaur.mj_model.opt.iterations, int(minitaur.mj_model.opt.solver))
+    m = mv.build_model(minitaur, mv.parse("x:opt.iterations=2;opt.solver=CG;opt.ls_iterations=3"))
+    assert (m.opt.iterations, m.opt.ls_iterations) == (2, 3)
+    assert int(m.opt.solver) != before[1]
+    assert (minitaur.mj_model.opt.iterations, int(minitaur.mj_model.opt.solver)) == before
+    clone = mv.apply(minitaur, mv.parse("x:opt.iterations=1"))
+    assert clone.mj_model.opt.iterations == 1 and minitaur.mj_model.opt.iterations == before[0]
+
+
+def test_constraint_rows_follow_each_edit(mv, minitaur):
+    m0 = minitaur.mj_model
+    base = _rows(mv, minitaur, "base")
+    # the five-bar's 4 connect equalities are 3 rows each; one friction-loss row a lossy dof
+    assert base["equality"] == 3 * int(np.sum(m0.eq_type == 0)) > 0
+    assert base["friction"] == int(np.sum(m0.dof_frictionloss > 0)) > 0
+    n_torso = sum(1 for i in range(m0.npair) if m0.pair(i).name.startswith("torso_"))
+    assert n_torso > 0
+    nofl = _rows(mv, minitaur, "nofl:frictionloss=0")
+    assert nofl["total"] == base["total"] - base["friction"] and nofl["friction"] == 0
+    # a pyramidal condim-3 contact is 4 rows, condim 1 one row
+    assert _rows(mv, minitaur, "t1:pair_condim=torso_*:1")["total"] == base["total"] - 3 * n_torso
+    assert _rows(mv, minitaur, "nt:drop_pairs=torso_*")["total"] == base["total"] - 4 * n_torso
+    both = _rows(mv, minitaur, "b:frictionloss=0;pair_condim=torso_*:1")
+    assert both["total"] == base["total"] - base["friction"] - 3 * n_torso
+    # a friction loss changed but not removed keeps its rows
+    assert _rows(mv, minitaur, "h:frictionloss=0.01")["total"] == base["total"]
