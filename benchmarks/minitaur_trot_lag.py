@@ -116,6 +116,7 @@ def main(argv=None) -> int:
         return 2
     lag = axes[LAG]
     cot = np.asarray(data["cot"], dtype=np.float64)
+    # survivors as the studies count them (done, not failed) with a finite CoT to average
     ok = np.isfinite(cot) & data["done"]
     if "failed" in data:
         ok &= np.asarray(data["failed"]) == 0

@@ -10,6 +10,9 @@ copy before anything reads it (so every id the robot looks up by name is the var
   drop_pairs=GLOB        delete the contact pairs whose names match GLOB (``torso_*``)
   pair_condim=GLOB:N     the matching contact pairs' condim set to N (1: frictionless normal)
   limits_off=GLOB        the matching joints' range limits switched off
+  pair_solref=GLOB:TC,DR the matching contact pairs' solref set to (time constant, damping
+                         ratio); a pair's own solref is what MuJoCo uses, not its geoms'
+  inertia_scale=BODY:F   the body's principal inertia scaled by F (its mass and centre kept)
   xla=FLAG[,FLAG...]     XLA flags added to ``XLA_FLAGS`` of the process (only where a driver
                          starts a fresh process per variant; see :func:`xla_flags`)
 
@@ -32,7 +35,8 @@ import fnmatch
 
 OPT_FIELDS = {"iterations": int, "ls_iterations": int, "timestep": float, "tolerance": float,
               "ls_tolerance": float, "solver": str, "cone": str}
-KINDS = ("opt", "frictionloss", "drop_pairs", "pair_condim", "limits_off", "xla")
+KINDS = ("opt", "frictionloss", "drop_pairs", "pair_condim", "limits_off", "pair_solref",
+         "inertia_scale", "xla")
 
 
 class VariantError(ValueError):
@@ -88,7 +92,7 @@ def xla_flags(v: Variant) -> list[str]:
 
 
 def _spec_edits(v: Variant):
-    return [(k, a) for k, a in v.edits if k in ("drop_pairs", "pair_condim", "limits_off")]
+    return [(k, a) for k, a in v.edits if k in ("drop_pairs", "pair_condim", "limits_off", "pair_solref")]
 
 
 def build_model(robot, v: Variant):
@@ -113,6 +117,18 @@ def build_model(robot, v: Variant):
                     raise VariantError(f"variant {v.name!r}: pair_condim needs GLOB:N matching a pair, got {a!r}")
                 for p in hit:
                     p.condim = int(n)
+            elif k == "pair_solref":
+                glob, _, vals = a.rpartition(":")
+                hit = [p for p in spec.pairs if fnmatch.fnmatch(p.name, glob)]
+                try:
+                    tc, dr = (float(x) for x in vals.split(","))
+                except ValueError:
+                    tc = dr = None
+                if not hit or tc is None or not (tc > 0 and dr > 0):
+                    raise VariantError(f"variant {v.name!r}: pair_solref needs GLOB:TC,DR (both > 0) "
+                                       f"matching a pair, got {a!r}")
+                for p in hit:
+                    p.solref = [tc, dr]
             elif k == "limits_off":
                 hit = [j for j in spec.joints if fnmatch.fnmatch(j.name, a)]
                 if not hit:
@@ -138,6 +154,17 @@ def build_model(robot, v: Variant):
             except (KeyError, ValueError):
                 raise VariantError(f"variant {v.name!r}: bad value {a!r} for opt.{field}") from None
             setattr(m.opt, field, val)
+        elif k == "inertia_scale":
+            body, _, f = a.rpartition(":")
+            try:
+                bid = m.body(body).id
+                f = float(f)
+            except (KeyError, ValueError):
+                raise VariantError(f"variant {v.name!r}: inertia_scale needs BODY:FACTOR with a body "
+                                   f"of the model, got {a!r}") from None
+            if not f > 0:
+                raise VariantError(f"variant {v.name!r}: inertia_scale's factor must be > 0, got {f:g}")
+            m.body_inertia[bid] *= f
         elif k == "frictionloss":
             try:
                 val = float(a)

@@ -27,7 +27,9 @@
     joint friction 0.02 N m (frictionloss) and viscous damping 0.005 N m s/rad.
     Contact: the four foot spheres (r = 0.02 m) and four spheres at the torso's bottom corners
     (r = 0.01 m, torso-floor contact) touch the floor, through explicit pairs; soft contact
-    solref 0.01 1. MuJoCo has one friction coefficient per pair; the robot's per-tick physics sets
+    with time constant 0.02 s and damping ratio 1 (the pairs' own solref, MuJoCo's default: the
+    floor geom's solref 0.01 1 below does not reach explicit pairs; every calibration and map so
+    far ran with 0.02 s, gaitjax/studies/MINITAUR.md). MuJoCo has one friction coefficient per pair; the robot's per-tick physics sets
     the feet's each tick from their slip speed, static 1.0 / dynamic 0.8 (gaitjax.robots.minitaur,
     (Q1)); the torso corners keep 0.8.
   -->

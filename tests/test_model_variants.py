@@ -87,3 +87,22 @@ def test_constraint_rows_follow_each_edit(mv, minitaur):
     assert both["total"] == base["total"] - base["friction"] - 3 * n_torso
     # a friction loss changed but not removed keeps its rows
     assert _rows(mv, minitaur, "h:frictionloss=0.01")["total"] == base["total"]
+
+
+def test_contact_and_inertia_edits(mv, minitaur):
+    m0 = minitaur.mj_model
+    m = mv.build_model(minitaur, mv.parse("s:pair_solref=*_floor:0.01,1"))
+    assert np.allclose(m.pair_solref[:, 0], 0.01) and np.allclose(m.pair_solref[:, 1], 1.0)
+    m = mv.build_model(minitaur, mv.parse("s:pair_solref=FL_floor:0.005,0.7"))
+    fl = m.pair("FL_floor").id
+    assert np.allclose(m.pair_solref[fl], [0.005, 0.7])
+    others = [i for i in range(m.npair) if i != fl]
+    assert np.allclose(m.pair_solref[others], m0.pair_solref[others])
+    torso = m0.body("torso").id
+    m = mv.build_model(minitaur, mv.parse("i:inertia_scale=torso:0.6"))
+    assert np.allclose(m.body_inertia[torso], 0.6 * m0.body_inertia[torso])
+    assert m.body_mass[torso] == m0.body_mass[torso]
+    for text in ("x:pair_solref=*:0.01", "x:pair_solref=*:-1,1", "x:inertia_scale=nosuch:2",
+                 "x:inertia_scale=torso:0"):
+        with pytest.raises(mv.VariantError):
+            mv.build_model(minitaur, mv.parse(text))

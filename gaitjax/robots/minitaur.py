@@ -29,7 +29,7 @@ with the static coefficient ``mu_s`` (``ground.friction``), the dynamic one ``mu
 speed is one tick old (the slip measured between the last two ticks), which at 2 ms is well
 inside the transition. Defaults: rubber feet on a dry, "high-friction" floor (section I-A),
 mu_s = 1.0, mu_d = 0.8 (rubber on dry concrete in the usual engineering tables); v_s = 0.01 m/s,
-above the creep of MuJoCo's soft friction constraint with solref 0.01 (a few mm/s under a
+above the creep of MuJoCo's soft friction constraint (the pairs' solref 0.02 1; a few mm/s under a
 standing load), so that a planted foot reads as sticking.
 """
 
