@@ -13,6 +13,8 @@ copy before anything reads it (so every id the robot looks up by name is the var
   pair_solref=GLOB:TC,DR the matching contact pairs' solref set to (time constant, damping
                          ratio); a pair's own solref is what MuJoCo uses, not its geoms'
   inertia_scale=BODY:F   the body's principal inertia scaled by F (its mass and centre kept)
+  torque_limit=N         the motors' saturation (N m): the robot's motor model and every
+                         actuator's ctrlrange set to +-N
   xla=FLAG[,FLAG...]     XLA flags added to ``XLA_FLAGS`` of the process (only where a driver
                          starts a fresh process per variant; see :func:`xla_flags`)
 
@@ -36,7 +38,7 @@ import fnmatch
 OPT_FIELDS = {"iterations": int, "ls_iterations": int, "timestep": float, "tolerance": float,
               "ls_tolerance": float, "solver": str, "cone": str}
 KINDS = ("opt", "frictionloss", "drop_pairs", "pair_condim", "limits_off", "pair_solref",
-         "inertia_scale", "xla")
+         "inertia_scale", "torque_limit", "xla")
 
 
 class VariantError(ValueError):
@@ -165,6 +167,12 @@ def build_model(robot, v: Variant):
             if not f > 0:
                 raise VariantError(f"variant {v.name!r}: inertia_scale's factor must be > 0, got {f:g}")
             m.body_inertia[bid] *= f
+        elif k == "torque_limit":
+            n = _torque_limit(v, a)
+            lim = m.actuator_ctrllimited.astype(bool)
+            if not np.any(lim):
+                raise VariantError(f"variant {v.name!r}: the model has no actuator with a ctrlrange")
+            m.actuator_ctrlrange[lim] = [-n, n]
         elif k == "frictionloss":
             try:
                 val = float(a)
@@ -177,9 +185,25 @@ def build_model(robot, v: Variant):
     return m
 
 
+def _torque_limit(v: Variant, a: str) -> float:
+    try:
+        n = float(a)
+    except ValueError:
+        n = float("nan")
+    if not n > 0:
+        raise VariantError(f"variant {v.name!r}: torque_limit needs a number > 0, got {a!r}")
+    return n
+
+
 def apply(robot, v: Variant):
     """A copy of ``robot`` whose model is the variant's (its cached ``mj_model`` filled first)."""
-    clone = dataclasses.replace(robot)
+    changes = {}
+    for k, a in v.edits:
+        if k == "torque_limit":
+            if robot.motor is None or not hasattr(robot.motor, "torque_limit"):
+                raise VariantError(f"variant {v.name!r}: robot {robot.name!r} has no motor model")
+            changes["motor"] = dataclasses.replace(robot.motor, torque_limit=_torque_limit(v, a))
+    clone = dataclasses.replace(robot, **changes)
     clone.__dict__["mj_model"] = build_model(robot, v)
     return clone
 

@@ -106,3 +106,14 @@ def test_contact_and_inertia_edits(mv, minitaur):
                  "x:inertia_scale=torso:0"):
         with pytest.raises(mv.VariantError):
             mv.build_model(minitaur, mv.parse(text))
+
+
+def test_torque_limit_sets_the_motor_and_the_actuators(mv, minitaur):
+    v = mv.parse("t:torque_limit=5")
+    clone = mv.apply(minitaur, v)
+    assert clone.motor.torque_limit == 5.0 and minitaur.motor.torque_limit == 3.5
+    assert np.allclose(clone.mj_model.actuator_ctrlrange, [-5.0, 5.0])
+    assert np.allclose(minitaur.mj_model.actuator_ctrlrange, [-3.5, 3.5])
+    for text in ("t:torque_limit=0", "t:torque_limit=much"):
+        with pytest.raises(mv.VariantError):
+            mv.apply(minitaur, mv.parse(text))
