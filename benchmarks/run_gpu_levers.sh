@@ -72,7 +72,8 @@ for phase in $PHASE; do
       | grep -v -e '^gaitjax: file' -e 'estimated time' | tee "$OUT/fidelity.log" | tail -20
     ;;
   e2e)
-    python3 benchmarks/bench_sweep.py --kinds e2e-cache --e2e-spec sweeps/minitaur_refined.toml \
+    # the cache off first (the baseline of the same call), then an empty cache, then the same filled
+    python3 benchmarks/bench_sweep.py --kinds e2e,e2e-cache --e2e-spec sweeps/minitaur_refined.toml \
       --out "$OUT/e2e_cache.json" --out-dir "$OUT/e2e" 2>&1 | quiet | tail -6
     ;;
   *) echo "unknown PHASE $phase"; exit 2 ;;
