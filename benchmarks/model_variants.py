@@ -15,6 +15,9 @@ copy before anything reads it (so every id the robot looks up by name is the var
   inertia_scale=BODY:F   the body's principal inertia scaled by F (its mass and centre kept)
   torque_limit=N         the motors' saturation (N m): the robot's motor model and every
                          actuator's ctrlrange set to +-N
+  smooth_friction=F[,V]  the motor joints' Coulomb friction F (N m) as a smooth torque outside
+                         the solve, (Q2) of gaitjax/robots/minitaur.py, over the speed V (rad/s,
+                         default the robot's); their friction-loss rows removed
   xla=FLAG[,FLAG...]     XLA flags added to ``XLA_FLAGS`` of the process (only where a driver
                          starts a fresh process per variant; see :func:`xla_flags`)
 
@@ -38,7 +41,7 @@ import fnmatch
 OPT_FIELDS = {"iterations": int, "ls_iterations": int, "timestep": float, "tolerance": float,
               "ls_tolerance": float, "solver": str, "cone": str}
 KINDS = ("opt", "frictionloss", "drop_pairs", "pair_condim", "limits_off", "pair_solref",
-         "inertia_scale", "torque_limit", "xla")
+         "inertia_scale", "torque_limit", "smooth_friction", "xla")
 
 
 class VariantError(ValueError):
@@ -173,6 +176,12 @@ def build_model(robot, v: Variant):
             if not np.any(lim):
                 raise VariantError(f"variant {v.name!r}: the model has no actuator with a ctrlrange")
             m.actuator_ctrlrange[lim] = [-n, n]
+        elif k == "smooth_friction":
+            _smooth_friction(robot, v, a)
+            ids = np.asarray(robot.act_qvel)
+            if not np.any(m.dof_frictionloss[ids] > 0):
+                raise VariantError(f"variant {v.name!r}: the motor joints have no friction loss to move")
+            m.dof_frictionloss[ids] = 0.0
         elif k == "frictionloss":
             try:
                 val = float(a)
@@ -195,6 +204,21 @@ def _torque_limit(v: Variant, a: str) -> float:
     return n
 
 
+def _smooth_friction(robot, v: Variant, a: str) -> dict:
+    if not hasattr(robot, "smooth_joint_friction"):
+        raise VariantError(f"variant {v.name!r}: robot {robot.name!r} has no smooth joint friction")
+    try:
+        vals = [float(x) for x in a.split(",")]
+    except ValueError:
+        vals = []
+    if len(vals) not in (1, 2) or not all(x > 0 for x in vals):
+        raise VariantError(f"variant {v.name!r}: smooth_friction needs F or F,V (both > 0), got {a!r}")
+    out = {"smooth_joint_friction": vals[0]}
+    if len(vals) == 2:
+        out["smooth_friction_speed"] = vals[1]
+    return out
+
+
 def apply(robot, v: Variant):
     """A copy of ``robot`` whose model is the variant's (its cached ``mj_model`` filled first)."""
     changes = {}
@@ -203,7 +227,12 @@ def apply(robot, v: Variant):
             if robot.motor is None or not hasattr(robot.motor, "torque_limit"):
                 raise VariantError(f"variant {v.name!r}: robot {robot.name!r} has no motor model")
             changes["motor"] = dataclasses.replace(robot.motor, torque_limit=_torque_limit(v, a))
-    clone = dataclasses.replace(robot, **changes)
+        elif k == "smooth_friction":
+            changes.update(_smooth_friction(robot, v, a))
+    try:
+        clone = dataclasses.replace(robot, **changes)
+    except ValueError as e:  # the robot refuses the change
+        raise VariantError(f"variant {v.name!r}: {e}") from None
     clone.__dict__["mj_model"] = build_model(robot, v)
     return clone
 

@@ -1,5 +1,6 @@
 """The Minitaur model and its five-bar kinematics, against MuJoCo's own forward kinematics."""
 
+import jax.numpy as jnp
 import mujoco
 import numpy as np
 import pytest
@@ -133,6 +134,30 @@ def test_stribeck_curve_by_hand():
 
     mu = np.asarray(stribeck_friction(np.array([0.0, 0.01, 0.1]), 1.0, 0.8, 0.01))
     assert np.allclose(mu, [1.0, 0.8 + 0.2 * np.exp(-1.0), 0.8 + 0.2 * np.exp(-100.0)])
+
+
+def test_smooth_joint_friction_by_hand():
+    """(Q2): on the motor dofs only, against the motion, tanh(1) of the level at v_f."""
+    import dataclasses
+
+    from mujoco import mjx
+
+    from gaitjax.robots.minitaur import MINITAUR_POLAR
+
+    r = dataclasses.replace(MINITAUR, smooth_joint_friction=0.02, smooth_friction_speed=0.1)
+    m = r.mj_model
+    d = mjx.make_data(m)
+    ids = np.asarray(r.friction_dofs)
+    qd = np.zeros(m.nv)
+    qd[ids] = np.linspace(-0.3, 0.3, ids.size)
+    qd[:6] = 1.0  # the free joint moves too: it must feel nothing
+    f = np.asarray(r.joint_friction_force(d.replace(qvel=jnp.asarray(qd, d.qvel.dtype))))
+    assert np.allclose(f[ids], -0.02 * np.tanh(qd[ids] / 0.1), atol=1e-7)
+    others = np.setdiff1d(np.arange(m.nv), ids)
+    assert np.all(f[others] == 0.0)
+    assert ids.size == 8 and all(m.jnt_type[m.dof_jntid[i]] == mujoco.mjtJoint.mjJNT_HINGE for i in ids)
+    with pytest.raises(ValueError, match="five-bar"):
+        dataclasses.replace(MINITAUR_POLAR, smooth_joint_friction=0.02)
 
 
 def test_torso_lands_on_its_corners_instead_of_passing_through_the_floor():

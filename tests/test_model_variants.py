@@ -117,3 +117,21 @@ def test_torque_limit_sets_the_motor_and_the_actuators(mv, minitaur):
     for text in ("t:torque_limit=0", "t:torque_limit=much"):
         with pytest.raises(mv.VariantError):
             mv.apply(minitaur, mv.parse(text))
+
+
+def test_smooth_friction_moves_the_motor_friction_out_of_the_solve(mv, minitaur):
+    base = _rows(mv, minitaur, "base")
+    v = mv.parse("sf:smooth_friction=0.02,0.2")
+    clone = mv.apply(minitaur, v)
+    assert clone.smooth_joint_friction == 0.02 and clone.smooth_friction_speed == 0.2
+    assert minitaur.smooth_joint_friction == 0.0
+    ids = np.asarray(minitaur.act_qvel)
+    assert np.all(clone.mj_model.dof_frictionloss[ids] == 0.0)
+    assert np.all(minitaur.mj_model.dof_frictionloss[ids] > 0.0)
+    rows = mv.constraint_rows(clone.mj_model)
+    assert rows["total"] == base["total"] - ids.size and rows["friction"] == base["friction"] - ids.size
+    for text in ("sf:smooth_friction=0", "sf:smooth_friction=0.02,0.1,3", "sf:smooth_friction=x"):
+        with pytest.raises(mv.VariantError):
+            mv.apply(minitaur, mv.parse(text))
+    with pytest.raises(mv.VariantError, match="five-bar"):
+        mv.apply(robots.get_robot("minitaur_polar"), mv.parse("sf:smooth_friction=0.02"))

@@ -17,6 +17,12 @@ motor axis / knee / foot:
 
 Both are pure and jittable (``jax.numpy``) and accept arrays of any leading shape.
 
+The motors' Coulomb friction (0.02 N m) is the model's ``frictionloss``: one constraint row a
+motor in every Newton solve. A robot with ``smooth_joint_friction`` set applies it instead as a
+torque outside the solve (the model's friction loss then 0), smoothed over a motor speed ``v_f``:
+
+    tau_f = -f tanh(qd / v_f)                                                    (Q2)
+
 The seed's foot contact has "both static and dynamic friction" (section II-C); MuJoCo has one
 Coulomb coefficient per contact pair, so the robot's per-tick physics (:meth:`Quadruped.act`)
 sets each foot's coefficient every tick from the foot's slip speed ``v`` (horizontal speed of the
@@ -203,6 +209,21 @@ class Quadruped(Robot):
     """
 
     foot_pairs: tuple[str, ...] = ()
+    #: Coulomb friction (N m) of the motor joints applied as a smooth torque outside the
+    #: constraint solve, (Q2), instead of the model's ``frictionloss`` rows (0: off, the model's
+    #: own friction loss acts). A model lever of the speed issue: the solve then has one row a
+    #: motor fewer. The model's friction loss on those joints must then be 0 (the variant that
+    #: turns this on, ``benchmarks/model_variants.py`` ``smooth_friction=``, sets both).
+    smooth_joint_friction: float = 0.0
+    #: motor speed (rad/s) at which the smooth friction reaches tanh(1) = 76 % of its level, (Q2);
+    #: 0.1 rad/s, chosen before any run: a twentieth of the motors' mean speed in the slowest
+    #: gait of the studies (about 2.5 rad/s at a 1 s period, estimated from the path)
+    smooth_friction_speed: float = 0.1
+
+    @functools.cached_property
+    def friction_dofs(self) -> np.ndarray:
+        """The dofs the smooth joint friction acts on: the motor joints."""
+        return np.asarray(self.act_qvel)
 
     @functools.cached_property
     def foot_pair_ids(self) -> np.ndarray:
@@ -224,7 +245,18 @@ class Quadruped(Robot):
         mu = stribeck_friction(slip, g["friction"], g["friction"] * g["dynamic_ratio"], g["stribeck_speed"])
         ids = jnp.asarray(self.foot_pair_ids)
         pf = mx.pair_friction.at[ids, 0].set(mu).at[ids, 1].set(mu)
+        if self.smooth_joint_friction > 0:  # a static choice of the robot, not a traced value
+            d = d.replace(qfrc_applied=self.joint_friction_force(d))
         return mx.replace(pair_friction=pf.astype(mx.pair_friction.dtype)), d, FootSlip(feet)
+
+    def joint_friction_force(self, d):
+        """``qfrc_applied`` with the motors' smooth Coulomb friction on their dofs, (Q2):
+        ``-f tanh(qd / v_f)``, the level ``f`` of the model's friction loss, smoothed over the
+        speed ``v_f`` (a friction loss row holds a joint still up to ``f``; this only slows it)."""
+        ids = jnp.asarray(self.friction_dofs)
+        qd = d.qvel[ids]
+        f = -self.smooth_joint_friction * jnp.tanh(qd / self.smooth_friction_speed)  # (Q2)
+        return d.qfrc_applied.at[ids].set(f.astype(d.qfrc_applied.dtype))
 
 
 @dataclass(frozen=True, eq=False)
@@ -241,6 +273,11 @@ class PolarQuadruped(Quadruped):
     #: the motors' viscous damping (N m s/rad) and Coulomb friction (N m), as on the five-bar
     motor_damping: float = 0.005
     motor_friction: float = 0.02
+
+    def __post_init__(self):
+        if self.smooth_joint_friction > 0:
+            raise ValueError("the polar Minitaur's motor friction is reflected onto its joints, (K6): "
+                             "smooth_joint_friction is for the five-bar")
 
     @functools.cached_property
     def ext_dofs(self) -> np.ndarray:
