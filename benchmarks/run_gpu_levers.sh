@@ -20,30 +20,17 @@ BATCHES=${BATCHES:-32768}
 DURATION=${DURATION:-1.0}
 REPS=${REPS:-1}
 VARIANTS=${VARIANTS:-"base
-it3:opt.iterations=3
-it2:opt.iterations=2
-it1:opt.iterations=1
-ls3:opt.ls_iterations=3
-ls2:opt.ls_iterations=2
-cg:opt.solver=CG
 nofl:frictionloss=0
-torso1:pair_condim=torso_*:1
-notorso:drop_pairs=torso_*
-triton:xla=--xla_gpu_triton_gemm_any=true
-lhs:xla=--xla_gpu_enable_latency_hiding_scheduler=true"}
+sf:smooth_friction=0.02
+nofl_torso1:frictionloss=0;pair_condim=torso_*:1
+lean3:frictionloss=0;pair_condim=torso_*:1;opt.ls_iterations=3
+sflean3:smooth_friction=0.02;pair_condim=torso_*:1;opt.ls_iterations=3"}
 FID_SPEC=${FID_SPEC:-sweeps/minitaur_fidelity_gpu.toml}
-FID_VARIANTS=${FID_VARIANTS:-"ls3:opt.ls_iterations=3
-nofl:frictionloss=0
-torso1:pair_condim=torso_*:1"}
-export PYTHONUNBUFFERED=1 TF_CPP_MIN_LOG_LEVEL=2
-if ls .whl/*.whl >/dev/null 2>&1; then
-  python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade --target "$SITE" .whl/*.whl \
-    2>&1 | grep -v "Running pip as the 'root' user"
-  export PYTHONPATH=$SITE:$PWD
-else
-  export PYTHONPATH=$PWD
-fi
-nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader 2>&1
+FID_VARIANTS=${FID_VARIANTS:-"sf:smooth_friction=0.02
+lean3:frictionloss=0;pair_condim=torso_*:1;opt.ls_iterations=3
+sflean3:smooth_friction=0.02;pair_condim=torso_*:1;opt.ls_iterations=3"}
+LOG=${LOG:-$OUT/levers.log}
+. benchmarks/gpu_env.sh
 quiet() { grep -v -i -e "failed to import warp" -e "failed to import mujoco_warp" -e '^{' -e '^# {'; }
 
 for phase in $PHASE; do
