@@ -109,12 +109,24 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=None, help="folder for the files (required)")
     ap.add_argument("--chunk", type=int, default=None, help="rollouts per chunk (32 on a 2-core CPU)")
     ap.add_argument("--table-only", action="store_true", help="only the table, from the files in --out")
-    ap.add_argument("--one", default=None, help=argparse.SUPPRESS)
-    ap.add_argument("--seed", type=int, default=None, help=argparse.SUPPRESS)
-    ap.add_argument("-o", dest="o", default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--one", default=None, metavar="VARIANT",
+                    help="one run only, in this process: the spec on this variant into -o (what each "
+                         "run of the table is; also a variant at another --seed)")
+    ap.add_argument("--seed", type=int, default=None, help="with --one: the rollouts' seed")
+    ap.add_argument("-o", dest="o", default=None, metavar="FILE", help="with --one: the results file")
     a = ap.parse_args(argv)
     if a.one is not None:
-        return _one(a.spec, a.one, a.o, a.seed, a.chunk)
+        if not a.o:
+            print("variant_fidelity: error: --one needs -o FILE", file=sys.stderr)
+            return 2
+        if not Path(a.spec).is_file():
+            print(f"variant_fidelity: error: no such spec file: {a.spec}", file=sys.stderr)
+            return 2
+        try:
+            return _one(a.spec, a.one, a.o, a.seed, a.chunk)
+        except mv.VariantError as e:
+            print(f"variant_fidelity: error: {e}", file=sys.stderr)
+            return 2
     if a.out is None:
         print("variant_fidelity: error: --out FOLDER is required", file=sys.stderr)
         return 2
