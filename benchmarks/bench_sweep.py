@@ -280,7 +280,6 @@ class Setup:
 
             self.variant = mv.parse(args.variant)
             robot = mv.apply(get_robot(args.robot), self.variant)
-            self.constraint_rows = mv.constraint_rows(robot.mj_model)
             self.ev = R.Evaluator(robot, get_gait("ellipse", robot), float(args.duration), float(args.settle))
         elif args.solver_iterations or args.ls_iterations:
             # where the time goes: the same model with fewer constraint-solver iterations (the
@@ -302,10 +301,9 @@ class Setup:
         m = self.ev.robot.mj_model
         self.solver = {"iterations": int(m.opt.iterations), "ls_iterations": int(m.opt.ls_iterations),
                        "solver": int(m.opt.solver), "timestep": float(m.opt.timestep)}
-        if self.variant is None:
-            import model_variants as mv
+        import model_variants as mv
 
-            self.constraint_rows = mv.constraint_rows(m)
+        self.constraint_rows = mv.constraint_rows(m)
         self.bare_ctrl = args.bare_ctrl
         self.replay_ctrl = None  # (n_steps, nu) recorded torques of one gaitjax rollout
         self.n_steps = self.ev.n_steps

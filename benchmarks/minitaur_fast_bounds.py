@@ -16,7 +16,6 @@ everything fall does not count). Exit status 2 on bad input.
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import sys
 from pathlib import Path
@@ -26,38 +25,25 @@ import numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 from gaitjax.errors import UserError  # noqa: E402
-from gaitjax.store.sweep_read import read_results  # noqa: E402
-
-
-def wilson(k: int, n: int, z: float = 1.959964):
-    if n == 0:
-        return (math.nan, math.nan)
-    p = k / n
-    d = 1 + z * z / n
-    c = (p + z * z / (2 * n)) / d
-    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
-    return (max(0.0, c - h), min(1.0, c + h))
+from gaitjax.store.panels import load_results  # noqa: E402
+from gaitjax.studies.minitaur import wilson  # noqa: E402
 
 
 def summarize(path: str, split: float) -> dict:
-    axes, data, attrs = read_results(path)
-    names = list(attrs["axis_names"])
-    if not attrs["replicates"] or names != ["ellipse.period", "ellipse.lag"]:
+    d = load_results(path, "cot")
+    names = [ax.name for ax in d.axes]
+    if not d.replicates or names != ["ellipse.period", "ellipse.lag"]:
         raise UserError(f"{path}: needs a replicated file over ellipse.period x ellipse.lag "
                         f"(axes: {', '.join(names)})")
-    if "failed" not in data:
-        raise UserError(f"{path}: no failed metric to count survivors by")
-    # survival as the studies count it: done and not failed (a gait that stands but makes no
+    # survival as the studies count it (done and not failed: a gait that stands but makes no
     # progress survives, with a CoT that is not finite)
-    alive = data["done"] & (np.asarray(data["failed"]) == 0)
-    surv = alive.mean(axis=-1)
-    fast = axes["ellipse.period"] < split
+    alive = np.rint(d.survival * d.replicates).astype(int)
+    fast = d.axes[0].coords < split
     out = {}
     for name, rows in (("fast", fast), ("slow", ~fast)):
-        s = surv[rows]
-        a = alive[rows]
+        s, a = d.survival[rows], alive[rows]
         out[name] = {"cells": int(s.size), "stable": int((s >= 0.5).sum()),
-                     "alive": int(a.sum()), "rollouts": int(a.size)}
+                     "alive": int(a.sum()), "rollouts": int(s.size * d.replicates)}
     return out
 
 

@@ -115,12 +115,12 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=None, help="with --one: the rollouts' seed")
     ap.add_argument("-o", dest="o", default=None, metavar="FILE", help="with --one: the results file")
     a = ap.parse_args(argv)
+    if not Path(a.spec).is_file():
+        print(f"variant_fidelity: error: no such spec file: {a.spec}", file=sys.stderr)
+        return 2
     if a.one is not None:
         if not a.o:
             print("variant_fidelity: error: --one needs -o FILE", file=sys.stderr)
-            return 2
-        if not Path(a.spec).is_file():
-            print(f"variant_fidelity: error: no such spec file: {a.spec}", file=sys.stderr)
             return 2
         try:
             return _one(a.spec, a.one, a.o, a.seed, a.chunk)
@@ -129,9 +129,6 @@ def main(argv=None) -> int:
             return 2
     if a.out is None:
         print("variant_fidelity: error: --out FOLDER is required", file=sys.stderr)
-        return 2
-    if not Path(a.spec).is_file():
-        print(f"variant_fidelity: error: no such spec file: {a.spec}", file=sys.stderr)
         return 2
     variants = []
     if a.timesteps:

@@ -58,11 +58,11 @@ def cell_gait(point: dict, attrs: dict) -> str:
     symmetry where it is not an axis); "" for other gaits or without a lag."""
     if attrs.get("gait") != "ellipse" or "ellipse.lag" not in point:
         return ""
-    from gaitjax.gaits.ellipse import gait_name
+    from gaitjax.gaits.ellipse import SYMMETRY, gait_name
 
     sym = point.get("ellipse.symmetry", attrs.get("spec_content", {}).get("fixed", {}).get(
         "ellipse.symmetry", 1.0))
-    sym = {"symmetric": 0.0, "antisymmetric": 1.0}.get(sym, sym)
+    sym = SYMMETRY.get(sym, sym)
     return gait_name(float(sym), point["ellipse.lag"])
 
 
