@@ -107,7 +107,8 @@ def build_model(robot, v: Variant):
 
     spec_edits = _spec_edits(v)
     if spec_edits:
-        spec = mujoco.MjSpec.from_file(str(robot.path))
+        # the robot's own model: its edits of the file (minitaur_lean's), else the file
+        spec = robot.model_spec() if hasattr(robot, "model_spec") else mujoco.MjSpec.from_file(str(robot.path))
         for k, a in spec_edits:
             if k == "drop_pairs":
                 hit = [p for p in spec.pairs if fnmatch.fnmatch(p.name, a)]
@@ -141,8 +142,8 @@ def build_model(robot, v: Variant):
                 for j in hit:
                     j.limited = mujoco.mjtLimited.mjLIMITED_FALSE
         m = spec.compile()
-        # what the robot set on its own model after loading it (none today) is not replayed:
-        # the variant starts from the model file, as the robot's own model does
+        if hasattr(robot, "finish_model"):  # what the robot sets after compiling, replayed
+            robot.finish_model(m)
     else:
         m = copy.deepcopy(robot.mj_model)
     for k, a in v.edits:

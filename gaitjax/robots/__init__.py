@@ -23,11 +23,11 @@ from pathlib import Path
 from gaitjax.errors import UserError
 from gaitjax.robots.base import ModelParam, MotorModel, Robot, model_path
 from gaitjax.robots.biped import BIPED
-from gaitjax.robots.minitaur import MINITAUR, MINITAUR_POLAR
+from gaitjax.robots.minitaur import MINITAUR, MINITAUR_LEAN, MINITAUR_POLAR
 from gaitjax.robots.rhex import RHEX, RHEX_V15
 from gaitjax.robots.rise import RISE
 
-ROBOTS: dict[str, Robot] = {r.name: r for r in (MINITAUR, MINITAUR_POLAR, RHEX, RHEX_V15, RISE, BIPED)}
+ROBOTS: dict[str, Robot] = {r.name: r for r in (MINITAUR, MINITAUR_LEAN, MINITAUR_POLAR, RHEX, RHEX_V15, RISE, BIPED)}
 #: the entry point group through which other packages register robots
 ENTRY_POINT_GROUP = "gaitjax.robots"
 

@@ -41,8 +41,10 @@ standing load), so that a planted foot reads as sticking.
 
 from __future__ import annotations
 
+import fnmatch
 import functools
 import math
+import dataclasses
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -219,6 +221,43 @@ class Quadruped(Robot):
     #: 0.1 rad/s, chosen before any run: a twentieth of the motors' mean speed in the slowest
     #: gait of the studies (about 2.5 rad/s at a 1 s period, estimated from the path)
     smooth_friction_speed: float = 0.1
+    #: contact pairs whose ``condim`` the robot sets when it loads its model, as ``((glob, n),
+    #: ...)`` over the pair names (() keeps the file's): a lever of the speed issue, a condim-1
+    #: pair is one constraint row where a pyramidal condim-3 pair is four
+    pair_condims: tuple[tuple[str, int], ...] = ()
+    #: the Newton solve's line-search iterations set on loading (0 keeps the file's)
+    ls_iterations: int = 0
+
+    def model_spec(self):
+        """The model file as an ``MjSpec`` with this robot's edits of its contact pairs."""
+        import mujoco
+
+        spec = mujoco.MjSpec.from_file(str(self.path))
+        for glob, n in self.pair_condims:
+            hit = [p for p in spec.pairs if fnmatch.fnmatch(p.name, glob)]
+            if not hit:
+                raise ValueError(f"robot {self.name!r}: no contact pair of {self.xml} matches {glob!r}")
+            for p in hit:
+                p.condim = int(n)
+        return spec
+
+    def finish_model(self, m):
+        """This robot's edits of a compiled model, in place: the line search, and the motors'
+        friction loss set to 0 where (Q2) applies it instead."""
+        if self.ls_iterations:
+            m.opt.ls_iterations = int(self.ls_iterations)
+        if self.smooth_joint_friction > 0:
+            ids = [m.jnt_dofadr[m.joint(j).id] for j in self.actuator_joints]
+            m.dof_frictionloss[ids] = 0.0
+        return m
+
+    @functools.cached_property
+    def mj_model(self):
+        import mujoco
+
+        if not (self.pair_condims or self.ls_iterations or self.smooth_joint_friction > 0):
+            return mujoco.MjModel.from_xml_path(str(self.path))  # the file as it is
+        return self.finish_model(self.model_spec().compile())
 
     @functools.cached_property
     def friction_dofs(self) -> np.ndarray:
@@ -383,3 +422,21 @@ MINITAUR_POLAR = PolarQuadruped(
     foot_pairs=MINITAUR.foot_pairs,
 )
 object.__setattr__(MINITAUR_POLAR, "model_params", MINITAUR.model_params)
+
+#: The five-bar Minitaur with the speed levers that hold its maps (benchmarks/RESULTS.md, "One
+#: H100, 2026-12-25", variant ``sflean3``): the motors' 0.02 N m Coulomb friction (the file's
+#: ``frictionloss``) applied by (Q2) outside the solve, the four torso corners' floor contacts
+#: frictionless (condim 1: the torso touches the floor mostly as the robot falls), and 3
+#: line-search iterations instead of the file's 6. 32 constraint rows instead of 52, 1.35x the
+#: steps per second of ``minitaur`` on one H100; the same model otherwise.
+MINITAUR_LEAN = dataclasses.replace(
+    MINITAUR,
+    name="minitaur_lean",
+    description=("Minitaur-like quadruped, 6.36 kg, closed-chain five-bar legs, 8 motors; the lean "
+                 "solve: motor friction as a smooth torque (Q2), frictionless torso corners, 3 "
+                 "line-search iterations (32 constraint rows against 52)"),
+    smooth_joint_friction=0.02,
+    pair_condims=(("torso_*", 1),),
+    ls_iterations=3,
+)
+object.__setattr__(MINITAUR_LEAN, "model_params", MINITAUR.model_params)
