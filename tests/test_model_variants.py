@@ -135,3 +135,22 @@ def test_smooth_friction_moves_the_motor_friction_out_of_the_solve(mv, minitaur)
             mv.apply(minitaur, mv.parse(text))
     with pytest.raises(mv.VariantError, match="five-bar"):
         mv.apply(robots.get_robot("minitaur_polar"), mv.parse("sf:smooth_friction=0.02"))
+
+
+def test_the_lean_robot_is_the_variant_its_figures_were_measured_on(mv, minitaur):
+    """``minitaur_lean`` is ``sflean3`` of benchmarks/RESULTS.md (2026-12-25): every array of
+    its model, its options and its smooth friction the same."""
+    import dataclasses
+
+    v = mv.apply(minitaur, mv.parse("sflean3:smooth_friction=0.02;pair_condim=torso_*:1;opt.ls_iterations=3"))
+    lean = robots.get_robot("minitaur_lean")
+    a, b = v.mj_model, lean.mj_model
+    arrays = [n for n in dir(a) if not n.startswith("_") and isinstance(getattr(a, n, None), np.ndarray)]
+    assert len(arrays) > 100
+    assert [n for n in arrays if not np.array_equal(getattr(a, n), getattr(b, n))] == []
+    assert (a.opt.ls_iterations, a.opt.iterations) == (b.opt.ls_iterations, b.opt.iterations)
+    assert (v.smooth_joint_friction, v.smooth_friction_speed) == (lean.smooth_joint_friction, lean.smooth_friction_speed)
+    # and a variant of the lean robot starts from the lean model, not from the file
+    drop = mv.apply(lean, mv.parse("x:drop_pairs=torso_*"))
+    assert drop.mj_model.opt.ls_iterations == 3 and np.all(drop.mj_model.dof_frictionloss[lean.act_qvel] == 0)
+    assert dataclasses.replace(lean, ls_iterations=0).mj_model.opt.ls_iterations == 6
