@@ -21,6 +21,11 @@ and prints per variant the successes with their Clopper-Pearson 95 % interval, t
 Fisher's exact p of its success rate against ``alg2``'s. About 2 minutes on 2 CPU cores.
 ``--set NAME=VALUE`` (repeatable) sets a parameter in every variant, e.g. the servo's gains
 (``--set servo.kp=240 --set servo.kd=2``) or the transition period (``--set sbg.t_tr=0.6``).
+``--course II`` runs course II's trials instead; ``--seeds 1,2`` the draws of those study seeds
+(20 a seed; default 0, the study's own); ``--variants "alg2,alg2 0.60 s,alg1"`` a subset (the
+first the reference of the Fisher p; ``alg2 0.60 s`` is algorithm 2 with a 0.60 s transition).
+Each variant's line also counts its falls on the course's first surface (the torso's progress
+below the surface change, ``course.x_switch``) with Fisher's p against the first variant's.
 
 ``--record TRIAL ...`` records those draws with every variant (plus ``C1 spline alone``: the
 stabiliser off and neither acceleration matched) and prints per run every gait change as
@@ -51,6 +56,9 @@ VARIANTS = {
     "neither acceleration": {"sbg.spline_a0": 0.0, "sbg.spline_a1": 0.0},
     "alg1": {"sbg.transition": 1.0},
 }
+#: more variants, named with --variants: algorithm 2 given the 0.60 s transition (its spline's
+#: accelerations x (0.4 / 0.6)^2)
+EXTRA = {"alg2 0.60 s": {"sbg.t_tr": 0.6}}
 
 
 HALF_SOLE = 0.040  #: m, the sole's half length
@@ -141,8 +149,19 @@ def _record_one(ev, variants, base, cell, rep, seed):
         print(json.dumps(row))
 
 
+def _option(argv, name, default):
+    """(argv without ``name VALUE``, VALUE or default)."""
+    if name in argv:
+        i = argv.index(name)
+        return argv[:i] + argv[i + 2:], argv[i + 1]
+    return argv, default
+
+
 def main(argv):
     argv, sets = _split_sets(argv)
+    argv, course = _option(argv, "--course", "I")
+    argv, seeds = _option(argv, "--seeds", "0")
+    argv, names = _option(argv, "--variants", None)
     if sets:
         print(json.dumps({"set in every variant": sets}))
     if argv[:1] == ["--record"]:
@@ -151,30 +170,48 @@ def main(argv):
     from gaitjax.studies import biped as B
     from gaitjax.studies.intervals import binomial_interval
 
+    every = {**VARIANTS, **EXTRA}
+    names = [n.strip() for n in names.split(",")] if names else list(VARIANTS)
+    bad = [n for n in names if n not in every]
+    if bad or course not in B.COURSES:
+        print(f"biped_alg2_ablation: error: unknown variant {bad[0]!r} (valid: {', '.join(every)})" if bad
+              else f"biped_alg2_ablation: error: unknown course {course!r} (valid: {', '.join(B.COURSES)})",
+              file=sys.stderr)
+        return 2
+    variants = {n: every[n] for n in names}
     trials = int(argv[0]) if argv else 20
-    seed = 0
+    x_switch = float(B.COURSES[course]["course.x_switch"])
     ev = B.evaluator(B.DURATION)
-    rows, labels = B.course_rows(20, seed)
-    cells, reps = B.replicate_index(labels)
-    want = [i for i, lab in enumerate(labels) if lab == ("I", "sbg-alg2")][:trials]
-    sub, c, r = [], [], []
-    for change in VARIANTS.values():
-        sub += [{**rows[i], **sets, **change} for i in want]
-        c += [cells[i] for i in want]
-        r += [reps[i] for i in want]
-    res = B.run_rows(ev, sub, B.course_seed(seed), cells=np.asarray(c), replicates=np.asarray(r))
-    succ = np.asarray(res["success"]).reshape(len(VARIANTS), len(want)) > 0
-    fell = np.asarray(res["fell"]).reshape(len(VARIANTS), len(want)) > 0
-    up = np.asarray(res["time_upright"]).reshape(len(VARIANTS), len(want))
-    base = int(succ[0].sum())
-    for j, name in enumerate(VARIANTS):
+    succ, fell, first, up = [], [], [], []
+    for seed in (int(x) for x in seeds.split(",")):
+        rows, labels = B.course_rows(20, seed)
+        cells, reps = B.replicate_index(labels)
+        want = [i for i, lab in enumerate(labels) if lab == (course, "sbg-alg2")][:trials]
+        sub, c, r = [], [], []
+        for change in variants.values():
+            sub += [{**rows[i], **sets, **change} for i in want]
+            c += [cells[i] for i in want]
+            r += [reps[i] for i in want]
+        res = B.run_rows(ev, sub, B.course_seed(seed), cells=np.asarray(c), replicates=np.asarray(r))
+        shape = (len(variants), len(want))
+        succ.append(np.asarray(res["success"]).reshape(shape) > 0)
+        fell.append(np.asarray(res["fell"]).reshape(shape) > 0)
+        first.append(fell[-1] & (np.asarray(res["walk_distance"]).reshape(shape) < x_switch))
+        up.append(np.asarray(res["time_upright"]).reshape(shape))
+    succ, fell, first, up = (np.concatenate(a, axis=1) for a in (succ, fell, first, up))
+    n = succ.shape[1]
+    base, base_first = int(succ[0].sum()), int(first[0].sum())
+    for j, name in enumerate(variants):
         k = int(succ[j].sum())
-        lo, hi = binomial_interval(k, len(want))
-        print(json.dumps({"variant": name, "success": k, "trials": len(want),
+        lo, hi = binomial_interval(k, n)
+        print(json.dumps({"variant": name, "course": course, "seeds": seeds, "success": k, "trials": n,
                           "ci95": [round(float(lo), 3), round(float(hi), 3)], "fell": int(fell[j].sum()),
+                          "fell_on_first_surface": int(first[j].sum()),
                           "failed_trials": [int(i) for i in np.nonzero(~succ[j])[0]],
                           "fall_times_s": [round(float(x), 2) for x in up[j][~succ[j]]],
-                          "fisher_p_vs_alg2": float(fisher_exact_p(k, len(want), base, len(want)))}))
+                          "fisher_p_vs_first": float(fisher_exact_p(k, n, base, n)),
+                          "fisher_p_first_surface_falls_vs_first": float(
+                              fisher_exact_p(int(first[j].sum()), n, base_first, n))}))
     return 0
 
 
