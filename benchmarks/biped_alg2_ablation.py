@@ -24,6 +24,9 @@ Fisher's exact p of its success rate against ``alg2``'s. About 2 minutes on 2 CP
 ``--course II`` runs course II's trials instead; ``--seeds 1,2`` the draws of those study seeds
 (20 a seed; default 0, the study's own); ``--variants "alg2,alg2 0.60 s,alg1"`` a subset (the
 first the reference of the Fisher p; ``alg2 0.60 s`` is algorithm 2 with a 0.60 s transition).
+``--record-entry TRIAL ... [--course C --seeds S --variants ...]`` records those draws and
+prints, per variant, the state at the end of its first transition into the pendulum gait
+(reference and measured CoM, their velocities, the torso's pitch there and at the fall).
 Each variant's line also counts its falls on the course's first surface (the torso's progress
 below the surface change, ``course.x_switch``) with Fisher's p against the first variant's.
 
@@ -102,6 +105,47 @@ def record(trials, sets):
     return 0
 
 
+def record_entry(trials, sets, course, seed, names):
+    """Each variant on draws ``trials`` of ``course`` (study seed ``seed``), recorded: at the
+    end of its first transition into the pendulum gait, the reference CoM and its velocity
+    against the measured CoM and the torso's velocity, and how the walk ends."""
+    from gaitjax.rollout import replicate_keys
+    from gaitjax.studies import biped as B
+
+    every = {**VARIANTS, **EXTRA}
+    variants = {n: every[n] for n in names}
+    ev = B.evaluator(B.DURATION)
+    rows, labels = B.course_rows(20, seed)
+    cells, reps = B.replicate_index(labels)
+    dt = float(ev.time[1] - ev.time[0])
+    for trial in trials:
+        i = [k for k, lab in enumerate(labels) if lab == (course, "sbg-alg2")][trial]
+        runs = [{**rows[i], **sets, **ch} for ch in variants.values()]
+        n = len(runs)
+        out, tr = ev.record(B.row_params(ev, runs), replicate_keys(B.course_seed(seed), np.repeat(cells[i], n),
+                                                                   np.repeat(reps[i], n)))
+        gs = tr.pop("gait_state")
+        g, com, vel = np.asarray(gs.g), np.asarray(gs.com), np.asarray(gs.vel)
+        mcom, qpos, qvel = np.asarray(tr["com"]), np.asarray(tr["qpos"]), np.asarray(tr["qvel"])
+        for j, (name, ch) in enumerate(variants.items()):
+            into = np.nonzero((g[j][:-1] != 2) & (g[j][1:] == 2))[0]
+            row = {"course": course, "seed": seed, "trial": trial, "variant": name, "fell": bool(out["fell"][j]),
+                   "time_upright": round(float(out["time_upright"][j]), 2)}
+            if into.size:
+                a = int(into[0]) + 1
+                b = min(len(ev.time) - 1, a + int(round(float({**rows[i], **sets, **ch}.get("sbg.t_tr", 0.40)) / dt)))
+                end = int(min(len(ev.time) - 1, float(out["time_upright"][j]) / dt - 1))
+                row |= {"entry_t": round(float(ev.time[a]), 3), "end_t": round(float(ev.time[b]), 3),
+                        "ref_com_xyz_mm": [round(1e3 * float(x), 1) for x in com[j, b]],
+                        "meas_com_xyz_mm": [round(1e3 * float(x), 1) for x in mcom[j, b]],
+                        "ref_vel_xyz_mm_s": [round(1e3 * float(x), 1) for x in vel[j, b]],
+                        "torso_vel_xyz_mm_s": [round(1e3 * float(x), 1) for x in qvel[j, b, :3]],
+                        "pitch_deg_at_end_and_fall": [round(float(_pitch_deg(qpos[j, b, 3:7])), 1),
+                                                      round(float(_pitch_deg(qpos[j, end, 3:7])), 1)]}
+            print(json.dumps(row))
+    return 0
+
+
 def _record_one(ev, variants, base, cell, rep, seed):
     from gaitjax.rollout import replicate_keys
     from gaitjax.studies import biped as B
@@ -166,6 +210,9 @@ def main(argv):
         print(json.dumps({"set in every variant": sets}))
     if argv[:1] == ["--record"]:
         return record([int(a) for a in argv[1:]] or [2], sets)
+    if argv[:1] == ["--record-entry"]:
+        names = [n.strip() for n in names.split(",")] if names else ["alg2", "neither acceleration", "alg1"]
+        return record_entry([int(a) for a in argv[1:]] or [0], sets, course, int(seeds.split(",")[0]), names)
     from gaitjax.stats import fisher_exact_p
     from gaitjax.studies import biped as B
     from gaitjax.studies.intervals import binomial_interval
