@@ -41,10 +41,10 @@ standing load), so that a planted foot reads as sticking.
 
 from __future__ import annotations
 
+import dataclasses
 import fnmatch
 import functools
 import math
-import dataclasses
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -214,8 +214,8 @@ class Quadruped(Robot):
     #: Coulomb friction (N m) of the motor joints applied as a smooth torque outside the
     #: constraint solve, (Q2), instead of the model's ``frictionloss`` rows (0: off, the model's
     #: own friction loss acts). A model lever of the speed issue: the solve then has one row a
-    #: motor fewer. The model's friction loss on those joints must then be 0 (the variant that
-    #: turns this on, ``benchmarks/model_variants.py`` ``smooth_friction=``, sets both).
+    #: motor fewer. The robot's model then has no friction loss on those joints
+    #: (:meth:`finish_model` sets it to 0; ``minitaur_lean`` is such a robot).
     smooth_joint_friction: float = 0.0
     #: motor speed (rad/s) at which the smooth friction reaches tanh(1) = 76 % of its level, (Q2);
     #: 0.1 rad/s, chosen before any run: a twentieth of the motors' mean speed in the slowest
