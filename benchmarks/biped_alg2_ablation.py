@@ -26,7 +26,9 @@ Fisher's exact p of its success rate against ``alg2``'s. About 2 minutes on 2 CP
 first the reference of the Fisher p; ``alg2 0.60 s`` is algorithm 2 with a 0.60 s transition).
 ``--record-entry TRIAL ... [--course C --seeds S --variants ...]`` records those draws and
 prints, per variant, the state at the end of its first transition into the pendulum gait
-(reference and measured CoM, their velocities, the torso's pitch there and at the fall).
+(reference and measured CoM, their velocities, the torso's pitch there and at the fall), and
+over that transition the fraction of ticks with a joint at its torque limit and the largest
+joint tracking error.
 Each variant's line also counts its falls on the course's first surface (the torso's progress
 below the surface change, ``course.x_switch``) with Fisher's p against the first variant's.
 
@@ -127,6 +129,8 @@ def record_entry(trials, sets, course, seed, names):
         gs = tr.pop("gait_state")
         g, com, vel = np.asarray(gs.g), np.asarray(gs.com), np.asarray(gs.vel)
         mcom, qpos, qvel = np.asarray(tr["com"]), np.asarray(tr["qpos"]), np.asarray(tr["qvel"])
+        torque, q_des = np.asarray(tr["torque"]), np.asarray(tr["q_des"])
+        q_act = qpos[..., np.asarray(ev.robot.act_qpos)]
         for j, (name, ch) in enumerate(variants.items()):
             into = np.nonzero((g[j][:-1] != 2) & (g[j][1:] == 2))[0]
             row = {"course": course, "seed": seed, "trial": trial, "variant": name, "fell": bool(out["fell"][j]),
@@ -141,7 +145,12 @@ def record_entry(trials, sets, course, seed, names):
                         "ref_vel_xyz_mm_s": [round(1e3 * float(x), 1) for x in vel[j, b]],
                         "torso_vel_xyz_mm_s": [round(1e3 * float(x), 1) for x in qvel[j, b, :3]],
                         "pitch_deg_at_end_and_fall": [round(float(_pitch_deg(qpos[j, b, 3:7])), 1),
-                                                      round(float(_pitch_deg(qpos[j, end, 3:7])), 1)]}
+                                                      round(float(_pitch_deg(qpos[j, end, 3:7])), 1)],
+                        # over the transition: ticks with a joint at its torque limit, and the
+                        # largest joint tracking error (target less measured angle)
+                        "saturated_ticks": round(float(np.mean(np.any(
+                            np.abs(torque[j, a:b]) >= 0.98 * TORQUE_LIMIT, axis=-1))), 3),
+                        "tracking_err_max_deg": round(float(np.degrees(np.abs(q_des[j, a:b] - q_act[j, a:b]).max())), 2)}
             print(json.dumps(row))
     return 0
 
