@@ -27,8 +27,8 @@ first the reference of the Fisher p; ``alg2 0.60 s`` is algorithm 2 with a 0.60 
 ``--record-entry TRIAL ... [--course C --seeds S --variants ...]`` records those draws and
 prints, per variant, the state at the end of its first transition into the pendulum gait
 (reference and measured CoM, their velocities, the torso's pitch there and at the fall), and
-over that transition the fraction of ticks with a joint at its torque limit and the largest
-joint tracking error.
+over that transition the fraction of ticks with a joint at its torque limit, the largest
+joint tracking error and each sole's lift, edge tilt and travel.
 Each variant's line also counts its falls on the course's first surface (the torso's progress
 below the surface change, ``course.x_switch``) with Fisher's p against the first variant's.
 
@@ -107,6 +107,34 @@ def record(trials, sets):
     return 0
 
 
+def _soles(m, qpos):
+    """Each sole over the frames ``qpos`` (T, nq) (the C engine's kinematics; the floor level at
+    z = 0): the largest lift of its lowest contact ball (mm; a sole off the floor), the largest
+    height of its heel balls over its toe balls and of its toes over its heels (mm; a sole on an
+    edge), and the largest horizontal travel of its centre from the first frame (mm; a slip or a
+    step)."""
+    import mujoco
+
+    d = mujoco.MjData(m)
+    out = {}
+    for side in ("L", "R"):
+        balls = {k: m.geom(f"{side}_{k}").id for k in ("toe_in", "toe_out", "heel_in", "heel_out")}
+        centre = m.site(f"{side}_sole_centre").id
+        z, c = [], []
+        for q in qpos:
+            d.qpos[:] = q
+            mujoco.mj_kinematics(m, d)
+            z.append([d.geom_xpos[g, 2] - m.geom_size[g, 0] for g in balls.values()])
+            c.append(d.site_xpos[centre, :2].copy())
+        z, c = 1e3 * np.asarray(z), 1e3 * np.asarray(c)
+        heel_up = z[:, 2:].mean(1) - z[:, :2].mean(1)
+        out[f"{side}_sole_mm"] = {"lift": round(float(z.min(1).max()), 1),
+                                  "heel_over_toe": round(float(heel_up.max()), 1),
+                                  "toe_over_heel": round(float((-heel_up).max()), 1),
+                                  "travel": round(float(np.linalg.norm(c - c[0], axis=1).max()), 1)}
+    return out
+
+
 def record_entry(trials, sets, course, seed, names):
     """Each variant on draws ``trials`` of ``course`` (study seed ``seed``), recorded: at the
     end of its first transition into the pendulum gait, the reference CoM and its velocity
@@ -151,6 +179,7 @@ def record_entry(trials, sets, course, seed, names):
                         "saturated_ticks": round(float(np.mean(np.any(
                             np.abs(torque[j, a:b]) >= 0.98 * TORQUE_LIMIT, axis=-1))), 3),
                         "tracking_err_max_deg": round(float(np.degrees(np.abs(q_des[j, a:b] - q_act[j, a:b]).max())), 2)}
+                row |= _soles(ev.robot.mj_model, qpos[j, a:b + 1])
             print(json.dumps(row))
     return 0
 
