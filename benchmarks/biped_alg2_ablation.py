@@ -64,6 +64,7 @@ VARIANTS = {
 #: more variants, named with --variants: algorithm 2 given the 0.60 s transition (its spline's
 #: accelerations x (0.4 / 0.6)^2)
 EXTRA = {"alg2 0.60 s": {"sbg.t_tr": 0.6}}
+ALL_VARIANTS = {**VARIANTS, **EXTRA}
 
 
 HALF_SOLE = 0.040  #: m, the sole's half length
@@ -116,23 +117,23 @@ def _soles(m, qpos):
     import mujoco
 
     d = mujoco.MjData(m)
-    out = {}
-    for side in ("L", "R"):
-        balls = {k: m.geom(f"{side}_{k}").id for k in ("toe_in", "toe_out", "heel_in", "heel_out")}
-        centre = m.site(f"{side}_sole_centre").id
-        z, c = [], []
-        for q in qpos:
-            d.qpos[:] = q
-            mujoco.mj_kinematics(m, d)
-            z.append([d.geom_xpos[g, 2] - m.geom_size[g, 0] for g in balls.values()])
-            c.append(d.site_xpos[centre, :2].copy())
-        z, c = 1e3 * np.asarray(z), 1e3 * np.asarray(c)
-        heel_up = z[:, 2:].mean(1) - z[:, :2].mean(1)
-        out[f"{side}_sole_mm"] = {"lift": round(float(z.min(1).max()), 1),
-                                  "heel_over_toe": round(float(heel_up.max()), 1),
-                                  "toe_over_heel": round(float((-heel_up).max()), 1),
-                                  "travel": round(float(np.linalg.norm(c - c[0], axis=1).max()), 1)}
-    return out
+    sides = ("L", "R")
+    balls = [[m.geom(f"{side}_{k}").id for k in ("toe_in", "toe_out", "heel_in", "heel_out")] for side in sides]
+    centres = [m.site(f"{side}_sole_centre").id for side in sides]
+    z, c = [], []
+    for q in qpos:
+        d.qpos[:] = q
+        mujoco.mj_kinematics(m, d)
+        z.append([d.geom_xpos[g, 2] - m.geom_size[g, 0] for g in balls])  # (2, 4)
+        c.append(d.site_xpos[centres, :2].copy())  # (2, 2)
+    z, c = 1e3 * np.asarray(z), 1e3 * np.asarray(c)  # (T, 2, 4), (T, 2, 2)
+    heel_up = z[..., 2:].mean(-1) - z[..., :2].mean(-1)  # (T, 2)
+    travel = np.linalg.norm(c - c[0], axis=-1)
+    return {f"{side}_sole_mm": {"lift": round(float(z[:, i].min(-1).max()), 1),
+                                "heel_over_toe": round(float(heel_up[:, i].max()), 1),
+                                "toe_over_heel": round(float((-heel_up[:, i]).max()), 1),
+                                "travel": round(float(travel[:, i].max()), 1)}
+            for i, side in enumerate(sides)}
 
 
 def record_entry(trials, sets, course, seed, names):
@@ -142,14 +143,15 @@ def record_entry(trials, sets, course, seed, names):
     from gaitjax.rollout import replicate_keys
     from gaitjax.studies import biped as B
 
-    every = {**VARIANTS, **EXTRA}
-    variants = {n: every[n] for n in names}
+    variants = {n: ALL_VARIANTS[n] for n in names}
     ev = B.evaluator(B.DURATION)
+    t_tr0 = float(ev.param_set.defaults()["sbg.t_tr"])
     rows, labels = B.course_rows(20, seed)
     cells, reps = B.replicate_index(labels)
     dt = float(ev.time[1] - ev.time[0])
+    course_trials = [k for k, lab in enumerate(labels) if lab == (course, "sbg-alg2")]
     for trial in trials:
-        i = [k for k, lab in enumerate(labels) if lab == (course, "sbg-alg2")][trial]
+        i = course_trials[trial]
         runs = [{**rows[i], **sets, **ch} for ch in variants.values()]
         n = len(runs)
         out, tr = ev.record(B.row_params(ev, runs), replicate_keys(B.course_seed(seed), np.repeat(cells[i], n),
@@ -159,13 +161,13 @@ def record_entry(trials, sets, course, seed, names):
         mcom, qpos, qvel = np.asarray(tr["com"]), np.asarray(tr["qpos"]), np.asarray(tr["qvel"])
         torque, q_des = np.asarray(tr["torque"]), np.asarray(tr["q_des"])
         q_act = qpos[..., np.asarray(ev.robot.act_qpos)]
-        for j, (name, ch) in enumerate(variants.items()):
+        for j, name in enumerate(variants):
             into = np.nonzero((g[j][:-1] != 2) & (g[j][1:] == 2))[0]
             row = {"course": course, "seed": seed, "trial": trial, "variant": name, "fell": bool(out["fell"][j]),
                    "time_upright": round(float(out["time_upright"][j]), 2)}
             if into.size:
                 a = int(into[0]) + 1
-                b = min(len(ev.time) - 1, a + int(round(float({**rows[i], **sets, **ch}.get("sbg.t_tr", 0.40)) / dt)))
+                b = min(len(ev.time) - 1, a + int(round(float(runs[j].get("sbg.t_tr", t_tr0)) / dt)))
                 end = int(min(len(ev.time) - 1, float(out["time_upright"][j]) / dt - 1))
                 row |= {"entry_t": round(float(ev.time[a]), 3), "end_t": round(float(ev.time[b]), 3),
                         "ref_com_xyz_mm": [round(1e3 * float(x), 1) for x in com[j, b]],
@@ -193,7 +195,7 @@ def _record_one(ev, variants, base, cell, rep, seed):
     out, tr = ev.record(B.row_params(ev, runs), replicate_keys(B.course_seed(seed), np.repeat(cell, n), np.repeat(rep, n)))
     gs = tr.pop("gait_state")
     dt = float(ev.time[1] - ev.time[0])
-    t_tr = float(base.get("sbg.t_tr", 0.40))
+    t_tr = float(base.get("sbg.t_tr", ev.param_set.defaults()["sbg.t_tr"]))
     g, com, acc = np.asarray(gs.g), np.asarray(gs.com), np.asarray(gs.acc)
     rear, stance = np.asarray(gs.rear), np.asarray(gs.stance)
     qpos, qvel = np.asarray(tr["qpos"]), np.asarray(tr["qvel"])
@@ -244,26 +246,27 @@ def main(argv):
     argv, course = _option(argv, "--course", "I")
     argv, seeds = _option(argv, "--seeds", "0")
     argv, names = _option(argv, "--variants", None)
+    from gaitjax.studies import biped as B
+
+    entry = argv[:1] == ["--record-entry"]
+    default = ["alg2", "neither acceleration", "alg1"] if entry else list(VARIANTS)
+    names = [n.strip() for n in names.split(",")] if names else default
+    bad = [n for n in names if n not in ALL_VARIANTS]
+    if bad or course not in B.COURSES:
+        print(f"biped_alg2_ablation: error: unknown variant {bad[0]!r} (valid: {', '.join(ALL_VARIANTS)})" if bad
+              else f"biped_alg2_ablation: error: unknown course {course!r} (valid: {', '.join(B.COURSES)})",
+              file=sys.stderr)
+        return 2
     if sets:
         print(json.dumps({"set in every variant": sets}))
     if argv[:1] == ["--record"]:
         return record([int(a) for a in argv[1:]] or [2], sets)
-    if argv[:1] == ["--record-entry"]:
-        names = [n.strip() for n in names.split(",")] if names else ["alg2", "neither acceleration", "alg1"]
+    if entry:
         return record_entry([int(a) for a in argv[1:]] or [0], sets, course, int(seeds.split(",")[0]), names)
     from gaitjax.stats import fisher_exact_p
-    from gaitjax.studies import biped as B
     from gaitjax.studies.intervals import binomial_interval
 
-    every = {**VARIANTS, **EXTRA}
-    names = [n.strip() for n in names.split(",")] if names else list(VARIANTS)
-    bad = [n for n in names if n not in every]
-    if bad or course not in B.COURSES:
-        print(f"biped_alg2_ablation: error: unknown variant {bad[0]!r} (valid: {', '.join(every)})" if bad
-              else f"biped_alg2_ablation: error: unknown course {course!r} (valid: {', '.join(B.COURSES)})",
-              file=sys.stderr)
-        return 2
-    variants = {n: every[n] for n in names}
+    variants = {n: ALL_VARIANTS[n] for n in names}
     trials = int(argv[0]) if argv else 20
     x_switch = float(B.COURSES[course]["course.x_switch"])
     ev = B.evaluator(B.DURATION)

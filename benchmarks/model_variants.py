@@ -107,8 +107,7 @@ def build_model(robot, v: Variant):
 
     spec_edits = _spec_edits(v)
     if spec_edits:
-        # the robot's own model: its edits of the file (minitaur_lean's), else the file
-        spec = robot.model_spec() if hasattr(robot, "model_spec") else mujoco.MjSpec.from_file(str(robot.path))
+        spec = robot.model_spec()  # the robot's own edits of its file (minitaur_lean's) included
         for k, a in spec_edits:
             if k == "drop_pairs":
                 hit = [p for p in spec.pairs if fnmatch.fnmatch(p.name, a)]
@@ -141,9 +140,7 @@ def build_model(robot, v: Variant):
                     raise VariantError(f"variant {v.name!r}: no joint matches {a!r}")
                 for j in hit:
                     j.limited = mujoco.mjtLimited.mjLIMITED_FALSE
-        m = spec.compile()
-        if hasattr(robot, "finish_model"):  # what the robot sets after compiling, replayed
-            robot.finish_model(m)
+        m = robot.finish_model(spec.compile())  # what the robot sets after compiling, replayed
     else:
         m = copy.deepcopy(robot.mj_model)
     for k, a in v.edits:

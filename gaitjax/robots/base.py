@@ -260,6 +260,17 @@ class Robot:
 
         return mujoco.MjModel.from_xml_path(str(self.path))
 
+    def model_spec(self):
+        """The model file as an ``MjSpec``. A robot that edits its model on loading overrides
+        this and :meth:`finish_model`; an edit of the model (a variant) starts from both."""
+        import mujoco
+
+        return mujoco.MjSpec.from_file(str(self.path))
+
+    def finish_model(self, m):
+        """The robot's edits of its compiled model, in place (none here); returns ``m``."""
+        return m
+
     @functools.cached_property
     def total_mass(self) -> float:
         """Total mass (kg) of the unmodified model, m_sys of Minitaur eq. (1) (the rollouts sum the

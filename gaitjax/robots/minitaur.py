@@ -230,9 +230,7 @@ class Quadruped(Robot):
 
     def model_spec(self):
         """The model file as an ``MjSpec`` with this robot's edits of its contact pairs."""
-        import mujoco
-
-        spec = mujoco.MjSpec.from_file(str(self.path))
+        spec = super().model_spec()
         for glob, n in self.pair_condims:
             hit = [p for p in spec.pairs if fnmatch.fnmatch(p.name, glob)]
             if not hit:
@@ -253,10 +251,8 @@ class Quadruped(Robot):
 
     @functools.cached_property
     def mj_model(self):
-        import mujoco
-
         if not (self.pair_condims or self.ls_iterations or self.smooth_joint_friction > 0):
-            return mujoco.MjModel.from_xml_path(str(self.path))  # the file as it is
+            return Robot.mj_model.func(self)  # the file as it is
         return self.finish_model(self.model_spec().compile())
 
     @functools.cached_property
