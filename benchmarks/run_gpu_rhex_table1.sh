@@ -12,6 +12,11 @@
 # specs, to try the script small), CRITERIA ("fe fs": the optimisations to run), FE_AFTER /
 # FS_AFTER (an optimisation file of an earlier call, carried: used as is, not rerun),
 # STUDY=1 (0: the optimisations alone). Logs: $OUT/table1.log.
+# STOP_AFTER (s): instead of the timeout copy, the shipped spec itself with 'gaitjax optimize
+# --stop-after $STOP_AFTER', so the descents pause resumable and a later call goes on with them
+# (the spec's whole budget over several calls); FE_RESUME / FS_RESUME: a paused file of an
+# earlier call (carried), copied to $OUT/rhex_walk_<c>.h5 and continued. The study runs only
+# on files that are complete.
 set -u
 cd "$(dirname "$0")/.." || exit 1
 OUT=${OUT:-/tmp/rhex_table1_out}; SITE=${SITE:-/tmp/site}
@@ -27,15 +32,33 @@ NEED_OPT=$((OPT_T + 100)); NEED_STUDY=90
 AFTER=""
 [ -n "${FE_AFTER:-}" ] && AFTER="$AFTER --fe-after $FE_AFTER"
 [ -n "${FS_AFTER:-}" ] && AFTER="$AFTER --fs-after $FS_AFTER"
+complete() { python3 -c "import h5py, sys; sys.exit(0 if int(h5py.File(sys.argv[1], 'r').attrs['complete']) else 1)" "$1" 2>/dev/null; }
 for c in ${CRITERIA:-fe fs}; do
-  # the timeout goes into a copy of the spec (it is part of what the results file records)
-  sed "s/^\[optimize\]\$/[optimize]\ntimeout = $OPT_T/" "sweeps/rhex_walk_$c$SUF.toml" > "$W/rhex_walk_$c.toml"
-  if [ "$(left)" -lt $((NEED_OPT + NEED_STUDY)) ]; then
-    echo "== skipped the $c optimisation: $(left) s left of $BUDGET" | tee -a "$LOG"; continue
+  if [ -n "${STOP_AFTER:-}" ]; then
+    spec="sweeps/rhex_walk_$c$SUF.toml"
+    res=$(eval echo "\${$(echo "$c" | tr a-z A-Z)_RESUME:-}")
+    [ -n "$res" ] && [ -f "$res" ] && cp "$res" "$OUT/rhex_walk_$c.h5" && echo "== resuming $res" | tee -a "$LOG"
+    lim=$(( $(left) - NEED_STUDY - 20 ))  # what is left, the study kept
+    if [ "$lim" -lt 90 ]; then
+      echo "== skipped the $c optimisation: $(left) s left of $BUDGET" | tee -a "$LOG"; continue
+    fi
+    [ "$lim" -gt "$STOP_AFTER" ] && lim=$STOP_AFTER
+    t $G optimize "$spec" -o "$OUT/rhex_walk_$c.h5" -q --stop-after "$lim" ${MAXE:+--max-evals $MAXE}
+  else
+    # the timeout goes into a copy of the spec (it is part of what the results file records)
+    sed "s/^\[optimize\]\$/[optimize]\ntimeout = $OPT_T/" "sweeps/rhex_walk_$c$SUF.toml" > "$W/rhex_walk_$c.toml"
+    if [ "$(left)" -lt $((NEED_OPT + NEED_STUDY)) ]; then
+      echo "== skipped the $c optimisation: $(left) s left of $BUDGET" | tee -a "$LOG"; continue
+    fi
+    t $G optimize "$W/rhex_walk_$c.toml" -o "$OUT/rhex_walk_$c.h5" -q ${MAXE:+--max-evals $MAXE}
   fi
-  t $G optimize "$W/rhex_walk_$c.toml" -o "$OUT/rhex_walk_$c.h5" -q ${MAXE:+--max-evals $MAXE}
-  [ -f "$OUT/rhex_walk_$c.h5" ] && AFTER="$AFTER --$c-after $OUT/rhex_walk_$c.h5"
+  if [ -f "$OUT/rhex_walk_$c.h5" ] && complete "$OUT/rhex_walk_$c.h5"; then
+    AFTER="$AFTER --$c-after $OUT/rhex_walk_$c.h5"
+  else
+    echo "== $OUT/rhex_walk_$c.h5 not complete: no study of it in this call" | tee -a "$LOG"
+  fi
 done
+[ -z "$AFTER" ] && [ -n "${STOP_AFTER:-}" ] && { echo "== nothing complete to study" | tee -a "$LOG"; exit 0; }
 [ "${STUDY:-1}" = 1 ] || exit 0
 if [ "$(left)" -lt "$NEED_STUDY" ]; then
   echo "== skipped the study: $(left) s left of $BUDGET" | tee -a "$LOG"; exit 0

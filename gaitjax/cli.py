@@ -40,13 +40,15 @@ import sys
 from pathlib import Path
 
 from gaitjax.errors import (EXIT_INTERNAL_ERROR, EXIT_USER_ERROR, OneLineParser, UserError,
-                            fraction, nonnegative_int, one_line, open_fraction, positive_float,
-                            positive_int)
+                            fraction, nonnegative_float, nonnegative_int, one_line, open_fraction,
+                            positive_float, positive_int)
 from gaitjax.preflight import MAX_FILE_BYTES, MAX_ROLLOUTS
 from gaitjax.runtime import (deterministic_requested, enable_compile_cache, enable_deterministic,
                              quiet_jax_logs)
 
 EXIT_INTERRUPTED = 130
+#: an optimisation paused by --stop-after (sysexits' EX_TEMPFAIL: the same command goes on)
+EXIT_PAUSED = 75
 MAX_ROLLOUTS_TEXT = f"10^{round(math.log10(MAX_ROLLOUTS))}"
 MAX_FILE_TEXT = f"{MAX_FILE_BYTES / 1024 ** 3:g} GiB"
 #: where diagram and render --help say why their numbers may differ from the sweep's
@@ -272,7 +274,7 @@ def cmd_optimize(a) -> int:
     if not resumed:
         print(f"gaitjax: {size.lines()[1]}", file=sys.stderr, flush=True)
     rep = run_optimize(spec, out, overwrite=a.overwrite, progress=not (a.quiet or a.verbose),
-                       verbose=a.verbose)
+                       verbose=a.verbose, stop_after=a.stop_after)
     if rep.already_complete:
         print(f"gaitjax: {out} is already complete; nothing to do", file=sys.stderr)
         for pr in rep.points:
@@ -284,6 +286,10 @@ def cmd_optimize(a) -> int:
           + (f", {rep.reevaluated} re-evaluating the best" if rep.reevaluated else "")
           + f" (batches of {rep.batch}, {rep.evaluated} with padding) in {rep.wall_s:.1f} s",
           file=sys.stderr)
+    if rep.paused:
+        print(f"gaitjax: paused after {a.stop_after:g} s (--stop-after); run the same command "
+              "again to go on", file=sys.stderr)
+        return EXIT_PAUSED
     if rep.interrupted:
         print("gaitjax: interrupted; run the same command again to resume", file=sys.stderr)
         return EXIT_INTERRUPTED
@@ -767,6 +773,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--heatmap", metavar="GRID.h5", help="a sweep of the same axes to plot under the samples")
     s.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     s.add_argument("-v", "--verbose", action="store_true", help="one line per generation")
+    s.add_argument("--stop-after", type=nonnegative_float, metavar="SECONDS",
+                   help="pause after the generation in flight once SECONDS of wall clock have "
+                        "passed (compile included); the file is kept resumable and the same "
+                        f"command goes on from it (exit status {EXIT_PAUSED})")
     s.set_defaults(func=cmd_optimize)
 
     s = sub.add_parser("refine", help="gradient refinement (optax, forward-mode through MJX) of the free parameters")

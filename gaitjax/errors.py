@@ -71,6 +71,14 @@ def positive_float(text: str) -> float:
     return v
 
 
+def nonnegative_float(text: str) -> float:
+    """An ``argparse`` type: a finite number >= 0."""
+    v = _number(text, float, "a number >= 0")
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must be a number >= 0, got {text!r}")
+    return v
+
+
 def finite_float(text: str) -> float:
     """An ``argparse`` type: a finite number."""
     return _number(text, float, "a number")

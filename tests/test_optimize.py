@@ -177,6 +177,33 @@ def test_resume_replays_the_stored_generations_bit_identically(optimised, tmp_pa
     assert "already complete" in capsys.readouterr().err
 
 
+def test_stop_after_pauses_a_run_that_the_same_command_finishes(optimised, tmp_path, capsys):
+    """--stop-after 0 pauses after the first generation (exit 75, rows stored, no best, not
+    complete); the same command without it goes on to the uninterrupted run's very numbers."""
+    from gaitjax.cli import EXIT_PAUSED
+
+    spec, out = optimised
+    part = tmp_path / "paused.h5"
+    assert main(["optimize", str(spec), "-o", str(part), "-q", "--stop-after", "0"]) == EXIT_PAUSED
+    assert "paused after 0 s (--stop-after)" in capsys.readouterr().err
+    with h5py.File(part, "r") as f:
+        assert int(f.attrs["complete"]) == 0 and not f["best/done"][:].any()
+        assert int(f["archive/done"][:].sum()) == 6  # CMA-ES's first generation of 6
+    assert main(["optimize", str(spec), "-o", str(part), "-q"]) == 0
+    assert "12 rollouts simulated, 6 replayed from the file" in capsys.readouterr().err
+    with h5py.File(out, "r") as a, h5py.File(part, "r") as b:
+        for k in ("x", "cost", "generation", "done"):
+            np.testing.assert_array_equal(a["archive"][k][:], b["archive"][k][:])
+        np.testing.assert_array_equal(a["best/x"][:], b["best/x"][:])
+        assert int(b.attrs["complete"]) == 1
+    # a negative limit is a user mistake: one line, status 2
+    with pytest.raises(SystemExit) as e:
+        main(["optimize", str(spec), "-o", str(part), "--stop-after", "-1"])
+    assert e.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--stop-after: must be a number >= 0" in err[0]
+
+
 def test_independent_runs_of_a_point_share_each_batch_and_resume(tmp_path, capsys):
     """instances = 2: two CMA-ES runs of the point, their populations one batch a round (the
     rows interleave run by run), the point's budget split, one history row per generation

@@ -83,6 +83,7 @@ class OptimizeReport:
     wall_s: float
     already_complete: bool = False
     reevaluated: int = 0  #: rollouts re-evaluating the runs' bests (fresh keys), not in computed
+    paused: bool = False  #: stopped by ``stop_after`` (``interrupted`` too): the file resumes
 
 
 def instance_seed(seed: int, point: int, instance: int) -> int:
@@ -238,11 +239,19 @@ def round_batch(jobs: int, first_population: int, replicates: int, cap: int) -> 
 # running
 # ---------------------------------------------------------------------------------------------
 def run_optimize(spec: Spec, out: str, *, overwrite: bool = False, progress: bool = True,
-                 verbose: bool = False, versions: dict | None = None) -> OptimizeReport:
+                 verbose: bool = False, versions: dict | None = None,
+                 stop_after: float | None = None) -> OptimizeReport:
     """Optimise ``spec``'s free parameters at every outer grid point; write ``out`` (HDF5).
 
     An existing file of the same spec is resumed (replayed from its stored costs) or, when
     complete, left alone; one of another spec is refused unless ``overwrite``.
+
+    ``stop_after`` (s of wall clock from this call's start, compile included): once passed, the
+    runs stop after the generation in flight and the file is left as an interrupt leaves it
+    (its rows stored, no best, not complete), so that the same call resumes it. Unlike
+    ``[optimize] timeout``, which ends the runs (their bests re-evaluated and stored) and is part
+    of the spec, it cuts one call, not the optimisation: a budget too large for one sitting (a
+    time-limited GPU job, say) is spent over several calls to the same file.
     """
     import jax
 
@@ -309,9 +318,14 @@ def run_optimize(spec: Spec, out: str, *, overwrite: bool = False, progress: boo
             bev = BatchEvaluator(ev)
             per_device = [max(1, math.ceil(batch / bev.n_devices))]  # halved on out-of-memory
 
+            paused = [False]
+
             def make_callback(pt: _Point, i: int):
                 def callback(info):
                     pt.gen += 1
+                    if (stop_after is not None and not stop.stop
+                            and time.perf_counter() - t_start >= stop_after):
+                        stop.stop = paused[0] = True  # as an interrupt: the file resumes
                     if bar is not None:
                         bar.set_postfix_str(f"{pt.label} gen {pt.gen} best {pt.best:.4g}",
                                             refresh=False)
@@ -436,7 +450,8 @@ def run_optimize(spec: Spec, out: str, *, overwrite: bool = False, progress: boo
         f.flush()
         return OptimizeReport(out, o.method, o.metric, results, counters["computed"],
                               counters["replayed"], counters["evaluated"], per_device[0] * bev.n_devices, interrupted,
-                              time.perf_counter() - t_start, reevaluated=counters["reevaluated"])
+                              time.perf_counter() - t_start, reevaluated=counters["reevaluated"],
+                              paused=interrupted and paused[0])
     finally:
         f.close()
 
