@@ -10,8 +10,11 @@
 #   PHASE=latency  sweeps/rhex_round_latency.toml (320 RHex rollouts of 10 s, one Table I round's
 #                  batch) through the CLI with the compile cache off, once per XLA_VARIANTS line
 #                  (NAME:FLAGS; the first, "default", the baseline), each in its own process so that
-#                  its XLA_FLAGS apply; a variant XLA refuses is reported and skipped.
-# usage (repo root, carry [".whl", ".whl4"]):  PHASE="cengine mjx4 latency" OUT=out bash benchmarks/run_gpu_engines.sh
+#                  its XLA_FLAGS apply; a variant XLA refuses is reported and skipped;
+#   PHASE=solver   the same spec on SOLVER_VARIANTS of RHex's model (benchmarks/model_variants.py,
+#                  through variant_fidelity.py --one; the first, "base", the baseline): does the
+#                  constraint solve's loop set a round's latency?
+# usage (repo root, carry [".whl", ".whl4"]; .whl4 only for mjx4):  PHASE="cengine mjx4 latency" OUT=out bash benchmarks/run_gpu_engines.sh
 set -u
 cd "$(dirname "$0")/.." || exit 1
 OUT=${OUT:?set OUT to the folder whose files come back}
@@ -25,6 +28,10 @@ ROBOTS=${ROBOTS:-"minitaur minitaur_lean"}
 XLA_VARIANTS=${XLA_VARIANTS:-"default:
 cmdbuf_while:--xla_gpu_enable_command_buffer=+WHILE,+CONDITIONAL
 cmdbuf_off:--xla_gpu_enable_command_buffer="}
+SOLVER_VARIANTS=${SOLVER_VARIANTS:-"base
+ls3:opt.ls_iterations=3
+it2:opt.iterations=2
+it1:opt.iterations=1"}
 LOG=${LOG:-$OUT/engines.log}
 . benchmarks/gpu_env.sh
 quiet() { grep -v -i -e "failed to import warp" -e "failed to import mujoco_warp" -e '^{' -e '^# {'; }
@@ -64,6 +71,16 @@ for phase in $PHASE; do
       XLA_FLAGS="$flags" GAITJAX_CACHE=off t $G sweep sweeps/rhex_round_latency.toml \
         -o "$OUT/latency_$name.h5" --quiet | quiet | grep -e 'computed' -e 'rror' -e 'nknown' -e 'ailed'
     done <<< "$XLA_VARIANTS"
+    ;;
+  solver)
+    while IFS= read -r v; do
+      [ -z "$v" ] && continue
+      name=${v%%:*}
+      echo "== latency, RHex variant $v" | tee -a "$LOG"
+      rm -f "$OUT/latency_solver_$name.h5"
+      GAITJAX_CACHE=off t python3 benchmarks/variant_fidelity.py sweeps/rhex_round_latency.toml --one "$v" \
+        -o "$OUT/latency_solver_$name.h5" | quiet | grep -e 'computed' -e 'rror' -e 'constraint rows'
+    done <<< "$SOLVER_VARIANTS"
     ;;
   *) echo "unknown PHASE $phase"; exit 2 ;;
   esac
