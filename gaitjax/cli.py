@@ -4,7 +4,7 @@
     gaitjax sweep SPEC.toml [-o OUT.h5] [--chunk N] [--rechunk] [--overwrite] [--yes] [--plot PNG] [-v]
                   [--distributed [--coordinator HOST:PORT --num-processes N --process-id I]]
     gaitjax optimize SPEC.toml [-o OUT.h5] [--method cmaes|nelder-mead] [--max-evals N]
-                  [--overwrite] [--yes] [-v]
+                  [--overwrite] [--yes] [--stop-after SECONDS] [-v]
     gaitjax refine SPEC.toml [--from OPT.h5] [-o OUT.h5] [--steps 20] [--lr 0.02] [--seeds 8]
     gaitjax diagram SPEC.toml --at period=0.33,lag=0.9pi [-o PNG] [--cycles 2] [--torus]
     gaitjax render SPEC.toml --at period=0.33,lag=0.9pi [-o gait.mp4|gait.gif] [--fps 30]
