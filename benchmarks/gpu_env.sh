@@ -1,6 +1,7 @@
 # Sourced by the run_gpu_*.sh scripts, after they set OUT, SITE and LOG: the carried wheels
-# installed into $SITE, PYTHONPATH, the card and versions into $LOG, G (the gaitjax command) and
-# t (run a command, log its output and its wall time).
+# installed into $SITE, PYTHONPATH, the card and versions into $LOG, G (the gaitjax command),
+# t (run a command, log its output and its wall time) and quiet (a filter: the warp notices and
+# JSON lines out of a tool's output).
 export PYTHONUNBUFFERED=1 TF_CPP_MIN_LOG_LEVEL=2
 # (once per machine: a marker in $SITE lets two scripts started side by side share one install)
 if ls .whl/*.whl >/dev/null 2>&1 && [ ! -f "$SITE/.gaitjax_wheels" ]; then
@@ -14,3 +15,4 @@ python3 -c "import jax, jaxlib, mujoco, numpy; print('jax', jax.__version__, 'ja
 G="python3 -m gaitjax.cli"
 # (wall time in bash arithmetic: the GPU machine has no bc)
 t() { local t0=$(date +%s%N); "$@" 2>&1 | grep -v -i warp | tee -a "$LOG"; local ms=$((($(date +%s%N) - t0) / 1000000)); echo "== $((ms / 1000)).$(printf %03d $((ms % 1000))) s: $*" | tee -a "$LOG"; }
+quiet() { grep -v -i -e "failed to import warp" -e "failed to import mujoco_warp" -e '^{' -e '^# {'; }

@@ -34,7 +34,6 @@ it2:opt.iterations=2
 it1:opt.iterations=1"}
 LOG=${LOG:-$OUT/engines.log}
 . benchmarks/gpu_env.sh
-quiet() { grep -v -i -e "failed to import warp" -e "failed to import mujoco_warp" -e '^{' -e '^# {'; }
 
 for phase in $PHASE; do
   case "$phase" in

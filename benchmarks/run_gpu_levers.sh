@@ -39,7 +39,6 @@ tq50:torque_limit=5.0"}
 MAP_SEED=${MAP_SEED:-}
 LOG=${LOG:-$OUT/levers.log}
 . benchmarks/gpu_env.sh
-quiet() { grep -v -i -e "failed to import warp" -e "failed to import mujoco_warp" -e '^{' -e '^# {'; }
 
 for phase in $PHASE; do
   case "$phase" in

@@ -19,12 +19,32 @@ if "GAITJAX_CACHE" not in os.environ:
 # OSMesa or none) at import, and mujoco reads it at its first import
 import gaitjax  # noqa: E402,F401
 
+import contextlib
+import importlib.util
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from gaitjax.runtime import enable_compile_cache  # noqa: E402
 
 enable_compile_cache()  # the in-process compiles too (the CLI turns it on for itself)
+
+@contextlib.contextmanager
+def benchmark_module(name: str):
+    """``benchmarks/NAME.py`` imported as the module ``name`` (the scripts are no package),
+    registered in ``sys.modules`` while in use (a dataclass resolves its annotations there)."""
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod
+    try:
+        spec.loader.exec_module(mod)
+        yield mod
+    finally:
+        sys.modules.pop(name, None)
+
 
 #: test files that take minutes (compiles of their own), run first: the xdist scheduler then
 #: hands the many short files out last, and the two workers finish together (without this the

@@ -2,25 +2,19 @@
 survival at T read from ``time_upright``, the checks that read survival alone, and the criterion's
 choice of the shortest horizon that agrees with the longest."""
 
-import importlib.util
 import math
-import sys
-from pathlib import Path
 
 import h5py
 import numpy as np
 import pytest
 
+from conftest import benchmark_module
+
 
 @pytest.fixture(scope="module")
 def hz():
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "minitaur_horizon.py"
-    spec = importlib.util.spec_from_file_location("minitaur_horizon", path)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod
-    spec.loader.exec_module(mod)
-    yield mod
-    sys.modules.pop(spec.name, None)
+    with benchmark_module("minitaur_horizon") as mod:
+        yield mod
 
 
 def _map(path, fall_fast_at, n_rep=8, duration=20.0):

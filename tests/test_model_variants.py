@@ -2,25 +2,17 @@
 edit does to the model and to the constraint rows MJX allocates, and that the shipped robot is
 left untouched. No MJX compile: only ``mjx.make_data`` and the compiled MjModel."""
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
+from conftest import benchmark_module
 from gaitjax import robots
 
 
 @pytest.fixture(scope="module")
 def mv():
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "model_variants.py"
-    spec = importlib.util.spec_from_file_location("model_variants", path)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod  # its dataclass resolves annotations through sys.modules
-    spec.loader.exec_module(mod)
-    yield mod
-    sys.modules.pop(spec.name, None)
+    with benchmark_module("model_variants") as mod:
+        yield mod
 
 
 @pytest.fixture(scope="module")

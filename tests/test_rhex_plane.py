@@ -4,6 +4,7 @@
 import numpy as np
 import pytest
 
+from conftest import benchmark_module
 from gaitjax.stats import argmin_region, minimum_separation
 
 X = np.linspace(0.0, 12.0, 12)
@@ -111,21 +112,15 @@ def test_bad_arguments():
 
 
 def test_grass_factorial_stall_point_follows_rule_C7():
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "rhex_grass_factorial.py"
-    spec = importlib.util.spec_from_file_location("rhex_grass_factorial", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    kff = np.arange(0.0, 13.5, 1.5)
-    ones = np.ones(kff.size)
-    fe = np.array([1.0, 0.9, 0.95, 1.2, 1.9, 2.5, 40.0, 900.0, 1e4])
-    # the first cell above twice the least (0.9 -> 1.8): 1.9 at k_ff = 6
-    assert mod.stall_point(fe, ones, kff, 2.0) == 6.0
-    # a cell surviving fewer than half its trials is stalled, whatever its mean
-    surv = ones.copy()
-    surv[3] = 0.4
-    assert mod.stall_point(fe, surv, kff, 2.0) == 4.5
-    # no stall on the line: one step past its end
-    assert mod.stall_point(np.full(kff.size, 1.0), ones, kff, 2.0) == 13.5
+    with benchmark_module("rhex_grass_factorial") as mod:
+        kff = np.arange(0.0, 13.5, 1.5)
+        ones = np.ones(kff.size)
+        fe = np.array([1.0, 0.9, 0.95, 1.2, 1.9, 2.5, 40.0, 900.0, 1e4])
+        # the first cell above twice the least (0.9 -> 1.8): 1.9 at k_ff = 6
+        assert mod.stall_point(fe, ones, kff, 2.0) == 6.0
+        # a cell surviving fewer than half its trials is stalled, whatever its mean
+        surv = ones.copy()
+        surv[3] = 0.4
+        assert mod.stall_point(fe, surv, kff, 2.0) == 4.5
+        # no stall on the line: one step past its end
+        assert mod.stall_point(np.full(kff.size, 1.0), ones, kff, 2.0) == 13.5

@@ -1,24 +1,18 @@
 """The trot-lag script's vertex and interval (``benchmarks/minitaur_trot_lag.py``) on lag lines
 whose optimum is known: the fit finds it, its interval covers it, and the rule's exclusions hold."""
 
-import importlib.util
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from conftest import benchmark_module
+
 
 @pytest.fixture(scope="module")
 def tl():
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "minitaur_trot_lag.py"
-    spec = importlib.util.spec_from_file_location("minitaur_trot_lag", path)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod
-    spec.loader.exec_module(mod)
-    yield mod
-    sys.modules.pop(spec.name, None)
+    with benchmark_module("minitaur_trot_lag") as mod:
+        yield mod
 
 
 def _line(center, n_rep=8, noise=0.2, seed=0):
