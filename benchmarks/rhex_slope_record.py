@@ -1,12 +1,16 @@
-"""How RHex's hand-made climbing gait falls on a slope: the rule of gaitjax/studies/RHEX.md ("How
-the climb falls").
+"""RHex's hand-made slope gaits recorded: how the climb falls and why the traverse drifts (the
+rules of gaitjax/studies/RHEX.md, "How the climb falls" and "Why the hand-made traverse drifts").
 
-    python benchmarks/rhex_climb_fall.py [--angles 12.5,20] [--n 16] [--spec sweeps/rhex_climb_limit_cpu.toml]
+    python benchmarks/rhex_slope_record.py climb [--angles 12.5,20] [--n 16] [--spec sweeps/rhex_climb_limit_cpu.toml]
+    python benchmarks/rhex_slope_record.py traverse [--angles 0] [--n 16] [--spec sweeps/rhex_slopes_traverse.toml]
 
-The gait is the spec's ``[fixed]`` values (its first friction and kp: the shipped 0.9 and 15),
-recorded at each angle for ``--n`` rollouts of the spec's duration (keys ``rollout_keys(seed, i)``,
-the spec's seed; one compile for all rows). Every recorded frame is put back into the C engine's
-``MjData`` (``mj_forward``) for its contacts, and gives:
+The gait is the spec's ``[fixed]`` values (the first value of any other axis it sweeps: for the
+climb-limit spec the shipped friction 0.9 and kp 15), recorded at each angle (``terrain.climb``
+or ``terrain.traverse``) for ``--n`` rollouts of the spec's duration (keys ``rollout_keys(seed,
+i)``, the spec's seed; one compile for all rows).
+
+**climb.** Every recorded frame is put back into the C engine's ``MjData`` (``mj_forward``) for
+its contacts, and gives:
 
 - the pitch of the chassis relative to the slope, nose up positive (the floor is level and the
   gravity tilted, ``terrain.climb``; uphill is +x);
@@ -16,8 +20,16 @@ the spec's seed; one compile for all rows). Every recorded frame is put back int
 
 Per angle the script prints each rollout's fall time, its pitch and roll at the fall, the margin's
 minimum over the last 0.25 s before it (``--window``), and the rule's verdict; for rollouts that
-do not fall, the margin's median and 5th percentile over the window after the settle. Exit
-status 2 on bad input.
+do not fall, the margin's median and 5th percentile over the window after the settle.
+
+**traverse.** Over the metrics window (the settle to the end) the chassis's sideways displacement
+Y (world y) is split exactly into its heading part, the integral of u sin(psi), and its sideways
+part, the integral of w cos(psi) (u, w: the chassis's forward and sideways velocity in its own
+frame, in the floor plane; psi its heading), by the recorded velocities. Printed per rollout: Y,
+both parts, the heading's change, and the rule's verdict (a turn or a crab where one part is at
+least 80 % of Y in 12 rollouts or more).
+
+Exit status 2 on bad input.
 """
 
 from __future__ import annotations
@@ -60,7 +72,7 @@ def support_margin(m, d, body: int, floor_geoms: set, angle: float) -> float:
     return float(com[0] - com[2] * math.tan(angle) - min(xs))
 
 
-def record_angles(spec_path: str, angles_deg: list[float], n: int):
+def record_angles(spec_path: str, angles_deg: list[float], n: int, slope: str = "terrain.climb"):
     from gaitjax.registry import REGISTRY, get_evaluator
     from gaitjax.rollout import rollout_keys
     from gaitjax.sweep.spec import load_spec
@@ -69,11 +81,11 @@ def record_angles(spec_path: str, angles_deg: list[float], n: int):
     ev = get_evaluator(spec.robot, spec.gait, spec.duration, spec.settle)
     fixed = dict(spec.fixed)
     for ax in spec.axes:  # the first value of any axis the study varies (the shipped values)
-        if ax.param != "terrain.climb":
+        if ax.param != slope:
             fixed.setdefault(ax.param, ax.values[0])
     rows = []
     for a in angles_deg:
-        rows += [dict(fixed, **{"terrain.climb": math.radians(a)})] * n
+        rows += [dict(fixed, **{slope: math.radians(a)})] * n
     names = sorted({k for r in rows for k in r})
     defaults = ev.param_set.fill({}, ev.dtype)
     flat = {k: np.array([r.get(k, defaults[k]) for r in rows], ev.dtype) for k in names}
@@ -125,6 +137,51 @@ def analyse(spec, ev, out, tr, angles_deg, n, window=0.25):
     return res
 
 
+def heading(quat: np.ndarray) -> float:
+    """Yaw (rad) of a body's x axis in the floor plane, from its orientation (w, x, y, z)."""
+    w, x, y, z = (float(v) for v in quat)
+    return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+
+def drift_parts(qpos: np.ndarray, qvel: np.ndarray, dt: float) -> dict:
+    """Sideways displacement of a free-floating chassis over recorded frames (n, nq) / (n, nv):
+    Y (world y), its heading part int u sin(psi) dt and its sideways part int w cos(psi) dt
+    (u, w the velocity along and across the chassis's heading; MuJoCo's free joint gives the
+    linear velocity in the world frame), and the heading's change (rad)."""
+    psi = np.unwrap(np.array([heading(q[3:7]) for q in qpos]))
+    vx, vy = qvel[:, 0], qvel[:, 1]
+    u = vx * np.cos(psi) + vy * np.sin(psi)
+    w = -vx * np.sin(psi) + vy * np.cos(psi)
+    return {"Y": float(np.sum(vy) * dt), "turn": float(np.sum(u * np.sin(psi)) * dt),
+            "crab": float(np.sum(w * np.cos(psi)) * dt), "dpsi": float(psi[-1] - psi[0]),
+            "Y_pos": float(qpos[-1, 1] - qpos[0, 1])}
+
+
+def drift_verdict(rows) -> str:
+    turn = sum(abs(r["turn"]) >= 0.8 * abs(r["Y"]) for r in rows)
+    crab = sum(abs(r["crab"]) >= 0.8 * abs(r["Y"]) for r in rows)
+    if turn >= 12:
+        return f"a turn ({turn} of {len(rows)})"
+    if crab >= 12:
+        return f"a crab ({crab} of {len(rows)})"
+    return f"mixed: the heading part >= 80 % of Y in {turn}, the sideways part in {crab}"
+
+
+def analyse_traverse(spec, ev, out, tr, angles_deg, n):
+    t = ev.time
+    sel = t > float(spec.settle)
+    res = []
+    for k, a in enumerate(angles_deg):
+        rows = []
+        for j in range(n):
+            i = k * n + j
+            r = drift_parts(tr["qpos"][i, sel], tr["qvel"][i, sel], float(ev.dt))
+            r.update(fell=bool(out["fell"][i]), f_t=float(out["f_t"][i]))
+            rows.append(r)
+        res.append((a, rows))
+    return res
+
+
 def verdict(rows) -> str:
     falls = [r for r in rows if r["fell"]]
     if len(falls) < 12:
@@ -142,26 +199,40 @@ def verdict(rows) -> str:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--spec", default="sweeps/rhex_climb_limit_cpu.toml")
-    p.add_argument("--angles", default="12.5,20", help="slopes (deg), comma-separated")
+    p.add_argument("what", choices=("climb", "traverse"))
+    p.add_argument("--spec", help="the gait's spec (default: sweeps/rhex_climb_limit_cpu.toml for "
+                                  "climb, sweeps/rhex_slopes_traverse.toml for traverse)")
+    p.add_argument("--angles", help="slopes (deg), comma-separated (default 12.5,20 / 0)")
     p.add_argument("--n", type=int, default=16, help="rollouts an angle")
-    p.add_argument("--window", type=float, default=0.25, help="s before the fall")
+    p.add_argument("--window", type=float, default=0.25, help="climb: s before the fall")
     a = p.parse_args(argv)
+    climb = a.what == "climb"
+    spec_path = a.spec or ("sweeps/rhex_climb_limit_cpu.toml" if climb else "sweeps/rhex_slopes_traverse.toml")
+    angles_text = a.angles or ("12.5,20" if climb else "0")
     try:
         try:
-            angles = [float(x) for x in a.angles.split(",") if x.strip()]
+            angles = [float(x) for x in angles_text.split(",") if x.strip()]
         except ValueError:
-            raise UserError(f"--angles: expected numbers separated by commas, got {a.angles!r}") from None
+            raise UserError(f"--angles: expected numbers separated by commas, got {angles_text!r}") from None
         if not angles or a.n < 1 or a.window <= 0:
             raise UserError("--angles needs one angle or more, --n and --window must be positive")
-        if not os.path.isfile(a.spec):
-            raise UserError(f"{a.spec}: no such file")
+        if not os.path.isfile(spec_path):
+            raise UserError(f"{spec_path}: no such file")
         if len(angles) * a.n > 64:
             raise UserError(f"{len(angles)} angles x {a.n} rollouts is over 64, the CPU batch limit")
-        spec, ev, out, tr = record_angles(a.spec, angles, a.n)
+        spec, ev, out, tr = record_angles(spec_path, angles, a.n,
+                                          "terrain.climb" if climb else "terrain.traverse")
     except UserError as e:
-        print(f"rhex_climb_fall: error: {e}", file=sys.stderr)
+        print(f"rhex_slope_record: error: {e}", file=sys.stderr)
         return 2
+    if not climb:
+        for ang, rows in analyse_traverse(spec, ev, out, tr, angles, a.n):
+            print(f"\n== {ang:g} deg: {sum(r['fell'] for r in rows)} of {len(rows)} fell; {drift_verdict(rows)}")
+            for j, r in enumerate(rows):
+                print(f"  {j:2d}: Y {r['Y']:+.3f} m (positions {r['Y_pos']:+.3f}): heading part {r['turn']:+.3f}, "
+                      f"sideways part {r['crab']:+.3f}; heading change {math.degrees(r['dpsi']):+.0f} deg; "
+                      f"f_t {r['f_t']:.3f} m per 2 m")
+        return 0
     for ang, rows in analyse(spec, ev, out, tr, angles, a.n, a.window):
         print(f"\n== {ang:g} deg: {sum(r['fell'] for r in rows)} of {len(rows)} fell; {verdict(rows)}")
         for j, r in enumerate(rows):
