@@ -54,7 +54,7 @@ def chassis_pitch_roll(quat: np.ndarray) -> tuple[float, float]:
     R = np.zeros(9)
     mujoco.mju_quat2Mat(R, np.asarray(quat, float))
     R = R.reshape(3, 3)
-    return float(math.asin(np.clip(R[2, 0], -1, 1))), float(math.asin(np.clip(-R[2, 1], -1, 1)))
+    return float(math.asin(np.clip(R[2, 0], -1, 1))), float(math.asin(np.clip(R[2, 1], -1, 1)))
 
 
 def support_margin(m, d, body: int, floor_geoms: set, angle: float) -> float:
@@ -93,7 +93,7 @@ def record_angles(spec_path: str, angles_deg: list[float], n: int, slope: str = 
     return spec, ev, out, tr
 
 
-def analyse(spec, ev, out, tr, angles_deg, n, window=0.25):
+def analyse_climb(spec, ev, out, tr, angles_deg, n, window=0.25):
     import mujoco
 
     m = ev.robot.mj_model
@@ -182,7 +182,7 @@ def analyse_traverse(spec, ev, out, tr, angles_deg, n):
     return res
 
 
-def verdict(rows) -> str:
+def climb_verdict(rows) -> str:
     falls = [r for r in rows if r["fell"]]
     if len(falls) < 12:
         return f"{len(falls)} of {len(rows)} fall: the rule needs 12"
@@ -233,8 +233,8 @@ def main(argv=None) -> int:
                       f"sideways part {r['crab']:+.3f}; heading change {math.degrees(r['dpsi']):+.0f} deg; "
                       f"f_t {r['f_t']:.3f} m per 2 m")
         return 0
-    for ang, rows in analyse(spec, ev, out, tr, angles, a.n, a.window):
-        print(f"\n== {ang:g} deg: {sum(r['fell'] for r in rows)} of {len(rows)} fell; {verdict(rows)}")
+    for ang, rows in analyse_climb(spec, ev, out, tr, angles, a.n, a.window):
+        print(f"\n== {ang:g} deg: {sum(r['fell'] for r in rows)} of {len(rows)} fell; {climb_verdict(rows)}")
         for j, r in enumerate(rows):
             if r["fell"]:
                 print(f"  {j:2d}: fell at {r['t_fall']:.2f} s, pitch {r['pitch']:+.0f} deg, roll "
