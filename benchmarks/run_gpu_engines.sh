@@ -7,8 +7,9 @@
 #   PHASE=mjx4     the same two robots' Evaluator with MuJoCo / MJX 4.x (the wheels carried in
 #                  .whl4, installed alone into SITE4: mujoco, mujoco-core, mujoco-mjx), so the table
 #                  sits beside the cengine phase's 3.17 figures of the same call;
-#   PHASE=latency  sweeps/rhex_round_latency.toml (320 RHex rollouts of 10 s, one Table I round's
-#                  batch) through the CLI with the compile cache off, once per XLA_VARIANTS line
+#   PHASE=latency  each of LAT_SPECS (default sweeps/rhex_round_latency.toml, 320 RHex rollouts of
+#                  10 s, one Table I round's batch, and a Minitaur spec of 384 rollouts of 10 s)
+#                  through the CLI with the compile cache off, once per XLA_VARIANTS line
 #                  (NAME:FLAGS; the first, "default", the baseline), each in its own process so that
 #                  its XLA_FLAGS apply; a variant XLA refuses is reported and skipped;
 #   PHASE=solver   the same spec on SOLVER_VARIANTS of RHex's model (benchmarks/model_variants.py,
@@ -32,6 +33,9 @@ SOLVER_VARIANTS=${SOLVER_VARIANTS:-"base
 ls3:opt.ls_iterations=3
 it2:opt.iterations=2
 it1:opt.iterations=1"}
+# the latency phase's specs: RHex's round, and a Minitaur batch of the same order (384 rollouts of
+# 10 s) to tell the robot's step from MJX's small-batch cost
+LAT_SPECS=${LAT_SPECS:-"sweeps/rhex_round_latency.toml sweeps/minitaur_fast_bounds_10s_cpu.toml"}
 LOG=${LOG:-$OUT/engines.log}
 . benchmarks/gpu_env.sh
 
@@ -62,14 +66,17 @@ for phase in $PHASE; do
     done
     ;;
   latency)
-    while IFS= read -r v; do
-      [ -z "$v" ] && continue
-      name=${v%%:*}; flags=${v#*:}
-      echo "== latency, $name: XLA_FLAGS='$flags'" | tee -a "$LOG"
-      rm -f "$OUT/latency_$name.h5"
-      XLA_FLAGS="$flags" GAITJAX_CACHE=off t $G sweep sweeps/rhex_round_latency.toml \
-        -o "$OUT/latency_$name.h5" --quiet | quiet | grep -e 'computed' -e 'rror' -e 'nknown' -e 'ailed'
-    done <<< "$XLA_VARIANTS"
+    for spec in $LAT_SPECS; do
+      stem=$(basename "$spec" .toml)
+      while IFS= read -r v; do
+        [ -z "$v" ] && continue
+        name=${v%%:*}; flags=${v#*:}
+        echo "== latency, $stem, $name: XLA_FLAGS='$flags'" | tee -a "$LOG"
+        rm -f "$OUT/latency_${stem}_$name.h5"
+        XLA_FLAGS="$flags" GAITJAX_CACHE=off t $G sweep "$spec" \
+          -o "$OUT/latency_${stem}_$name.h5" --quiet | quiet | grep -e 'computed' -e 'rror' -e 'nknown' -e 'ailed'
+      done <<< "$XLA_VARIANTS"
+    done
     ;;
   solver)
     while IFS= read -r v; do
