@@ -50,7 +50,9 @@ marked done) and is never left unreadable by a killed process: storage is preall
 writes change raw data only. Interrupted (SIGINT/SIGTERM after the generation in flight, or a
 kill), the same command resumes it: the optimiser is deterministic given the spec's seed, so it
 is replayed from the stored costs without simulating again (the replayed samples are checked
-against the stored ones) until it reaches the first generation not stored.
+against the stored ones) until it reaches the first generation not stored. ``stop_after`` (the
+CLI's ``--stop-after``) pauses a run the same way on purpose, after a wall-clock limit, so that a
+budget too large for one sitting is spent over several calls.
 """
 
 from __future__ import annotations
