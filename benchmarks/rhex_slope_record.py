@@ -86,10 +86,7 @@ def record_angles(spec_path: str, angles_deg: list[float], n: int, slope: str = 
     rows = []
     for a in angles_deg:
         rows += [dict(fixed, **{slope: math.radians(a)})] * n
-    names = sorted({k for r in rows for k in r})
-    defaults = ev.param_set.fill({}, ev.dtype)
-    flat = {k: np.array([r.get(k, defaults[k]) for r in rows], ev.dtype) for k in names}
-    out, tr = ev.record(flat, rollout_keys(spec.seed, range(len(rows))))
+    out, tr = ev.record(ev.row_params(rows), rollout_keys(spec.seed, range(len(rows))))
     return spec, ev, out, tr
 
 

@@ -36,7 +36,7 @@ complete() { python3 -c "import h5py, sys; sys.exit(0 if int(h5py.File(sys.argv[
 for c in ${CRITERIA:-fe fs}; do
   if [ -n "${STOP_AFTER:-}" ]; then
     spec="sweeps/rhex_walk_$c$SUF.toml"
-    res=$(eval echo "\${$(echo "$c" | tr a-z A-Z)_RESUME:-}")
+    var="${c^^}_RESUME"; res=${!var:-}  # FE_RESUME / FS_RESUME
     [ -n "$res" ] && [ -f "$res" ] && cp "$res" "$OUT/rhex_walk_$c.h5" && echo "== resuming $res" | tee -a "$LOG"
     lim=$(( $(left) - NEED_STUDY - 20 ))  # what is left, the study kept
     if [ "$lim" -lt 90 ]; then

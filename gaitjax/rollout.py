@@ -237,6 +237,14 @@ class Evaluator:
                        record=record, extras=extras, start=self.start)
 
     # ---- host-side API ----------------------------------------------------------------
+    def row_params(self, rows: list[Mapping[str, float]]) -> dict[str, np.ndarray]:
+        """Flat parameters (n,) in ``self.dtype`` of every name any of the ``rows`` (dicts of
+        parameter values) sets: each row's value or, where it sets none, the default
+        (:meth:`ParamSet.fill <gaitjax.params.ParamSet.fill>`)."""
+        names = sorted({k for r in rows for k in r})
+        defaults = self.param_set.fill({}, self.dtype)
+        return {n: np.array([r.get(n, defaults[n]) for r in rows], self.dtype) for n in names}
+
     def full_params(self, flat: Mapping[str, object], batch: int) -> dict:
         """Nested parameter pytree of (batch,) arrays, defaults filled by
         :meth:`ParamSet.fill <gaitjax.params.ParamSet.fill>`; unknown names raise KeyError."""

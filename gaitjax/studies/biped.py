@@ -121,11 +121,8 @@ def run_rows(ev, rows: list[dict], seed: int, chunk: int = CHUNK, cells=None, re
 
 
 def row_params(ev, rows: list[dict]) -> dict[str, np.ndarray]:
-    """Flat parameters (n,) in ``ev.dtype`` of every name any of the ``rows`` sets, each row's
-    value or, where it sets none, the default (:meth:`gaitjax.params.ParamSet.fill`)."""
-    names = sorted({k for r in rows for k in r})
-    defaults = ev.param_set.fill({}, ev.dtype)
-    return {n: np.array([r.get(n, defaults[n]) for r in rows], ev.dtype) for n in names}
+    """Flat parameters (n,) of ``rows`` for ``ev`` (:meth:`gaitjax.rollout.Evaluator.row_params`)."""
+    return ev.row_params(rows)
 
 
 def _condition_rows(conditions, trials: int, seed: int):
