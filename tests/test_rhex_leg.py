@@ -133,6 +133,42 @@ def test_bend_deflects_under_a_push_by_the_torque_over_the_stiffness(rhex, stand
         assert turned == pytest.approx(push / 6 * h / k, rel=0.2), leg
 
 
+def test_leg_compliance_is_sweepable_and_reaches_the_physics(rhex):
+    """``leg.*`` set the six legs' slide / bend stiffness and damping and nothing else; the values
+    they write are the ones the engine integrates: at half the radial stiffness (written by the
+    parameter into the MJX model, read back into the C engine's) the standing springs sag twice as
+    far, by the load over the new stiffness."""
+    from mujoco import mjx
+
+    m = mujoco.MjModel.from_xml_path(str(rhex.path))
+    mps = {p.spec.name: p for p in rhex.model_params}
+    mx = mjx.put_model(m)
+    spring = [m.joint(f"{leg}_spring").id for leg in rhex.legs]
+    bend = [m.joint(f"{leg}_bend").id for leg in rhex.legs]
+    for name, joints, field in (("leg.radial_k", spring, "stiffness"), ("leg.bend_k", bend, "stiffness"),
+                                ("leg.radial_c", spring, "damping"), ("leg.bend_c", bend, "damping")):
+        assert mps[name].spec.default_number == pytest.approx(
+            m.jnt_stiffness[joints[0]] if field == "stiffness" else m.dof_damping[m.jnt_dofadr[joints[0]]])
+        out = mps[name].apply(mx, 123.0)
+        new = np.asarray(out.jnt_stiffness if field == "stiffness" else out.dof_damping)
+        old = np.asarray(m.jnt_stiffness if field == "stiffness" else m.dof_damping)
+        idx = joints if field == "stiffness" else [m.jnt_dofadr[j] for j in joints]
+        assert np.all(new[idx] == 123.0), name
+        rest = np.ones(len(old), bool)
+        rest[idx] = False
+        assert np.array_equal(new[rest], old[rest].astype(new.dtype)), name  # no other joint touched
+    k0 = m.jnt_stiffness[spring[0]]
+    m.jnt_stiffness[:] = np.asarray(mps["leg.radial_k"].apply(mx, k0 / 2).jnt_stiffness)
+    d = mujoco.MjData(m)
+    d.qpos[:] = rhex.stand_qpos()
+    for _ in range(1000):
+        _step(rhex, m, d, 0.0)
+    arcs = sum(m.body_mass[_ids(m, rhex, leg)["arc"]] for leg in rhex.legs)
+    load = (np.sum(m.body_mass) - arcs) * G / 6
+    for leg in rhex.legs:
+        assert -d.qpos[_ids(m, rhex, leg)["spring"]] == pytest.approx(load / (k0 / 2), rel=0.05), leg
+
+
 # ---- rolling --------------------------------------------------------------------------------------------
 def test_contact_point_rolls_along_the_arc_as_the_hips_turn(rhex, standing):
     """All hips turn 0 -> 0.4 rad (toes backward) in stance: each leg rolls like an eccentric wheel.

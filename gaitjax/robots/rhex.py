@@ -36,6 +36,11 @@ geometry (rolling) and its new tangential compliance, not its stiffness; make th
 (the bend hinge gives the radial stiffness and damping at the toe's lever); choose r so that,
 standing on six legs, the hips are 0.155 m above the ground. The radial springs carry the 6.55 kg above them (chassis, hubs),
 10.7 N or 4.3 mm each, and each contact sinks about 0.1 mm: 2 r + 0.01 - 0.0044 = 0.155.
+Since no source fixes them, the four are sweepable (batched overrides of the six legs at once,
+defaults the table's): ``leg.radial_k`` (N/m) and ``leg.radial_c`` (N s/m) set the slides'
+``jnt_stiffness`` and ``dof_damping``, ``leg.bend_k`` (N m/rad) and ``leg.bend_c`` (N m s/rad)
+the bend hinges'. The hip height standing follows the radial stiffness (the criterion above holds
+at the default only).
 
 Motors. Each hip has a 20 W brushed DC motor behind a 33:1 gearbox. At the output shaft:
 torque constant k_t = 23.5 mN m/A x 33 = 0.776 N m/A, winding plus wiring resistance R = 2.5 ohm,
@@ -264,6 +269,43 @@ def _payload(chassis_id: int):
     return apply
 
 
+#: the legs' passive joints as sweep parameters: name -> (joint suffix, field, unit, upper bound, doc)
+LEG_PARAMS = {
+    "radial_k": ("spring", "stiffness", "N/m", 1e5, "radial stiffness of each leg (its slide)"),
+    "radial_c": ("spring", "damping", "N s/m", 1e3, "radial damping of each leg (its slide)"),
+    "bend_k": ("bend", "stiffness", "N m/rad", 1e4, "bending stiffness of each leg (its hinge at the hip)"),
+    "bend_c": ("bend", "damping", "N m s/rad", 1e2, "bending damping of each leg (its hinge at the hip)"),
+}
+
+
+def _joint_field(jnt_ids, dof_ids, field: str):
+    """Set ``field`` (stiffness or damping) of the joints ``jnt_ids`` (their dofs ``dof_ids``)."""
+    jnt = jnp.asarray(jnt_ids)
+    dof = jnp.asarray(dof_ids)
+
+    def apply(mx, v):
+        if field == "stiffness":
+            return mx.replace(jnt_stiffness=mx.jnt_stiffness.at[jnt].set(v))
+        return mx.replace(dof_damping=mx.dof_damping.at[dof].set(v))
+
+    return apply
+
+
+def leg_params(m) -> tuple[ModelParam, ...]:
+    """``leg.*``: the six legs' radial and bending stiffness and damping (``LEG_PARAMS``), their
+    defaults read from the MJCF model ``m``."""
+    out = []
+    for name, (suffix, field, unit, hi, doc) in LEG_PARAMS.items():
+        jnt = [int(m.joint(f"{leg}_{suffix}").id) for leg in LEGS]
+        dof = [int(m.jnt_dofadr[j]) for j in jnt]
+        values = {float(m.jnt_stiffness[j]) if field == "stiffness" else float(m.dof_damping[d]) for j, d in zip(jnt, dof)}
+        if len(values) != 1:
+            raise ValueError(f"models/rhex.xml: the six legs' {suffix} {field} differ ({sorted(values)})")
+        out.append(ModelParam(ParamSpec(f"leg.{name}", round(values.pop(), 9), unit, 0.0, hi, doc),
+                              _joint_field(jnt, dof, field)))
+    return tuple(out)
+
+
 def thermal_params() -> tuple[ModelParam, ...]:
     """The thermal model's constants as parameters (``thermal.*``; they change no model field)."""
     return tuple(ModelParam(ParamSpec(f"thermal.{k}", v, unit, lo, hi, doc), lambda mx, _: mx)
@@ -302,7 +344,7 @@ def _make(name: str, payload: float, description: str) -> Hexapod:
     floor_pairs = [m.pair(p).id for p in roll_pairs + toe_pairs + ("chassis_floor",)]
     mps = (ModelParam(ParamSpec("rhex.payload", payload, "kg", 0.0, 20.0,
                                 f"mass added to the {CHASSIS_MASS:g} kg chassis (RHex 1.5: {V1_5_PAYLOAD:g} kg)"),
-                      _payload(int(m.body("chassis").id))),) + terrain_params(floor_pairs) + thermal_params()
+                      _payload(int(m.body("chassis").id))),) + terrain_params(floor_pairs) + leg_params(m) + thermal_params()
     object.__setattr__(r, "model_params", mps)
     return r
 
