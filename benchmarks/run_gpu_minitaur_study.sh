@@ -8,8 +8,8 @@
 #   4. gaitjax study minitaur table, plots of mean and survival, regions; with SEED1=1 (default)
 #      the refined study again at seed 1 and gaitjax compare of the two.
 # PHASE=core: step 1, objective A's values into the refined study and into the CMA-ES spec
-#   (sweeps/minitaur_refined_cmaes_replicates.toml), the refined study at seeds 0 and 1 and
-#   gaitjax compare (the replicates issue's grid), then CMA-ES on the replicate-mean cost with
+#   (sweeps/minitaur_refined_cmaes_replicates.toml), the refined study at seeds 0 and 1 (seed 1
+#   only while the seed-0 map's own time is left) and gaitjax compare (the replicates issue's grid), then CMA-ES on the replicate-mean cost with
 #   n = $NS (default 4) while time is left, and benchmarks/cmaes_replicates_report.py against the
 #   seed-0 grid.
 # PHASE=broad: steps 2-4 for the broad study from an earlier calibration file $CALIB (carried),
@@ -93,14 +93,21 @@ if [ "$PHASE" = core ]; then
   t $S calibrate "$OUT/calib.h5" --objective B --top 5
   t $S calibrate "$OUT/calib.h5" --objective A --top 10 --apply "$REFSPEC" -o "$W/refined.toml"
   pack
+  REF_T0=$(date +%s)
   t $G sweep "$W/refined.toml" -o "$OUT/refined.h5" -q
+  REF_S=$(($(date +%s) - REF_T0))
   for st in mean survival ci; do t $G plot "$OUT/refined.h5" --stat $st -o "$W/refined_$st.png"; done
   t $S table --refined "$OUT/refined.h5" --json "$W/table_refined.json"
   t $G regions "$OUT/refined.h5" --min-size 2
   pack
-  t timeout $(($(left) - 20)) $G sweep "$W/refined.toml" --seed 1 -o "$OUT/refined_s1.h5" -q
-  t $G compare "$OUT/refined.h5" "$OUT/refined_s1.h5" -o "$W/refined_s1_vs_s0.png"
-  pack
+  # the seed-1 repeat only where the seed-0 map's own time (plus 20 s) is left: a cut one is lost
+  if [ "$(left)" -gt $((REF_S + 20)) ]; then
+    t timeout $(($(left) - 20)) $G sweep "$W/refined.toml" --seed 1 -o "$OUT/refined_s1.h5" -q
+    t $G compare "$OUT/refined.h5" "$OUT/refined_s1.h5" -o "$W/refined_s1_vs_s0.png"
+    pack
+  else
+    echo "== skipped the seed-1 repeat: $(left) s left, the seed-0 map took $REF_S s" | tee -a "$LOG"
+  fi
   cmaes "$OUT/calib.h5" "$OUT/refined.h5" ${NS:-4}
   pack
 fi
