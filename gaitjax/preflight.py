@@ -368,12 +368,13 @@ def sweep_size(spec, out: str | None = None, *, devices: str | None = None,
     from gaitjax import rates
     from gaitjax.registry import metrics_for
     from gaitjax.store.sweep import estimated_size, peek
+    from gaitjax.sweep.spec import holds_results_of
 
     total = spec.n_runs
     left, new = total, True
     if out is not None and not overwrite:
         p = peek(out)
-        if p is not None and p["spec_hash"] == spec.content_hash() and p["total"] == total:
+        if p is not None and holds_results_of(p["spec_hash"], p.get("content"), spec) and p["total"] == total:
             left, new = total - p["done"], False
     found = ([r for r in [rates.lookup(spec.robot, devices)] if r is not None] if devices
              else rates.for_robot(spec.robot)[:3])

@@ -64,7 +64,7 @@ from gaitjax.sweep import memory
 from gaitjax.store import sweep as store_mod
 from gaitjax.sweep.grid import run_keys, run_params
 from gaitjax.sweep.shard import Placement, placement as make_placement
-from gaitjax.sweep.spec import Spec
+from gaitjax.sweep.spec import Spec, holds_results_of
 from gaitjax.store.sweep import open_store
 
 #: largest chunk per device, by backend (see gaitjax.sweep.memory.CAP_PER_DEVICE)
@@ -218,7 +218,7 @@ def check_resume(spec: Spec, out: str, *, chunk: int | None, n_devices: int,
     if overwrite:
         return
     seen = store_mod.peek(out)
-    if (seen is not None and seen["spec_hash"] == spec.content_hash()
+    if (seen is not None and holds_results_of(seen["spec_hash"], seen.get("content"), spec)
             and seen["done"] < seen["total"]):  # a complete file computes nothing
         resume_chunk(out, seen["run"], seen["done"], chunk, n_devices, spec.n_runs, rechunk)
 

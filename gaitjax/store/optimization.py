@@ -39,7 +39,7 @@ import numpy as np
 
 from gaitjax.errors import UserError
 from gaitjax.store import netcdf, tmpfiles
-from gaitjax.sweep.spec import Spec, diff_specs
+from gaitjax.sweep.spec import Spec, diff_specs, holds_results_of
 
 #: the ``gaitjax_kind`` root attribute of an optimisation file
 KIND = "optimize"
@@ -209,9 +209,13 @@ def check_existing(path: str, spec: Spec, cap: int, overwrite: bool) -> bool:
         if kind != KIND:
             raise UserError(f"{path}: is not a gaitjax optimisation file; it was left untouched"
                             " (--overwrite replaces it)")
-        if f.attrs.get("spec_hash") != spec.content_hash():
+        try:
+            stored = json.loads(f.attrs["spec_content"])
+        except Exception:  # noqa: BLE001
+            stored = None
+        if not holds_results_of(f.attrs.get("spec_hash"), stored, spec):
             try:
-                keys = diff_specs(json.loads(f.attrs["spec_content"]), spec.content())
+                keys = diff_specs(stored, spec.content())
             except Exception:  # noqa: BLE001
                 keys = []
             raise UserError(f"{path}: was written by a different spec"

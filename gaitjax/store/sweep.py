@@ -76,7 +76,7 @@ from gaitjax.store import netcdf, tmpfiles
 from gaitjax.store.sweep_read import (DONE, FORMAT, REPLICATE, InUse, attr_value, header,
                                       in_use, is_lock_error, read_header, read_results, reason,
                                       str_attr)
-from gaitjax.sweep.spec import Spec, diff_specs
+from gaitjax.sweep.spec import Spec, diff_specs, holds_results_of
 
 _STR = h5py.string_dtype("utf-8")
 _FILL = {"float": (np.float32, np.float32(np.nan)), "flag": (np.int8, np.int8(-1))}
@@ -584,7 +584,8 @@ class SweepStore:
 
 def peek(path) -> dict | None:
     """What a run of the sweep would find in ``path``, read without changing anything:
-    ``{"spec_hash", "complete", "done", "total", "run"}`` (``run``: the stored
+    ``{"spec_hash", "content", "complete", "done", "total", "run"}`` (``content``: the stored
+    spec's :meth:`~gaitjax.sweep.spec.Spec.content`; ``run``: the stored
     :data:`RUN_ATTRS`), or None where there is no readable sweep file (:func:`open_store` then
     creates it, or says why not)."""
     path = os.fspath(path)
@@ -597,7 +598,7 @@ def peek(path) -> dict | None:
             run = {k: attr_value(f.attrs[k]) for k in RUN_ATTRS if k in f.attrs}
     except (OSError, UserError):
         return None
-    return {"spec_hash": head.spec_hash, "complete": head.complete,
+    return {"spec_hash": head.spec_hash, "content": head.content, "complete": head.complete,
             "done": int(np.count_nonzero(done == 1)), "total": int(done.size), "run": run}
 
 
@@ -671,7 +672,7 @@ def check_existing(path, spec: Spec, metric_names: Sequence[str], overwrite: boo
         return None
     if overwrite:
         return None
-    if head.spec_hash != spec.content_hash():
+    if not holds_results_of(head.spec_hash, head.content, spec):
         keys = diff_specs(head.content, spec.content()) or ["spec_hash"]
         raise UserError(f"{path}: holds results of a different spec (differs in: "
                         f"{', '.join(keys)}); choose another output file or overwrite it")

@@ -504,6 +504,26 @@ def canonical_json(obj) -> str:
     return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False)
 
 
+def holds_results_of(stored_hash, stored_content, spec: "Spec") -> bool:
+    """Whether a results file written for a spec of hash ``stored_hash`` and :meth:`Spec.content`
+    ``stored_content`` (None where unknown) holds ``spec``'s results: the same hash, or contents
+    that differ only by ``defaults`` entries the file lacks. Those are parameters added to the
+    code after the file was written; a parameter is added with the default that keeps the code's
+    former behaviour (as every ``leg.*`` or ``terrain.*`` default reproduces the model's own
+    value), so the file's results are this spec's. A changed or removed default, or any other
+    difference, still makes it another spec's file."""
+    if stored_hash == spec.content_hash():
+        return True
+    if not isinstance(stored_content, Mapping):
+        return False
+    a = json.loads(canonical_json(dict(stored_content)))
+    b = json.loads(canonical_json(spec.content()))
+    da, db = a.pop("defaults", None), b.pop("defaults", None)
+    if a != b or not isinstance(da, dict) or not isinstance(db, dict):
+        return False
+    return all(k in db and db[k] == v for k, v in da.items())
+
+
 def diff_specs(a_content: Mapping, b_content: Mapping) -> list[str]:
     """Dotted keys in which two :meth:`Spec.content` dicts differ, sorted.
 
