@@ -124,6 +124,17 @@ def test_chosen_values_land_in_the_specs_fixed_table(cal_file, tmp_path, capsys)
     assert parse_spec(out2.read_text(), REGISTRY, path=str(out2)).fixed["servo.kp"] == 99.0
 
 
+def test_a_choice_on_its_grids_edge_is_reported(cal_file, capsys):
+    """kp (10, 20, 40) is chosen at 10, its smallest value: reported. depth has two values only,
+    so each is an edge and neither is worth a line; an interior kp gives no line."""
+    assert S.main(["calibrate", str(cal_file)]) == 0
+    edges = [ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("on the grid's edge")]
+    assert edges == ["on the grid's edge: servo.kp = 10, the smallest of 10, 20, 40; the optimum may lie beyond it"]
+    cands = S.calibration_scores(cal_file, "A")
+    assert S.grid_edges(cands, {"servo.kp": 20.0, "ellipse.depth": 0.2}) == []
+    assert S.grid_edges(cands, {"servo.kp": 40.0})[0].startswith("on the grid's edge: servo.kp = 40, the largest")
+
+
 def test_a_calibrated_value_cannot_be_fixed_over_an_axis():
     text = 'name = "s"\n[[axes]]\nparam = "servo.kp"\nvalues = [1.0, 2.0]\n'
     with pytest.raises(UserError, match="servo.kp over an axis"):

@@ -320,6 +320,23 @@ def format_ranking(cands: list[Candidate], objective: str, top: int = 10) -> str
             f"{len(cands)} candidates; ties within 1/{n} broken by speed\n" + table(rows, headers=head, indent=""))
 
 
+def grid_edges(cands: list[Candidate], chosen: dict) -> list[str]:
+    """The chosen values that lie on an edge of their candidate axis (its smallest or largest
+    value, of at least three), each as a line saying so: there the objective's optimum may lie
+    beyond the grid (the edge rule of gaitjax/studies/MINITAUR.md)."""
+    out = []
+    for k, v in chosen.items():
+        if not isinstance(v, float):
+            continue
+        vals = sorted({c.values[k] for c in cands if isinstance(c.values.get(k), float)})
+        if len(vals) < 3 or v not in (vals[0], vals[-1]):
+            continue
+        side = "smallest" if v == vals[0] else "largest"
+        out.append(f"on the grid's edge: {k} = {v:g}, the {side} of {', '.join(f'{x:g}' for x in vals)}; "
+                   "the optimum may lie beyond it")
+    return out
+
+
 def main(argv=None, prog: str = "gaitjax study minitaur") -> int:
     ap = OneLineParser(prog=prog, description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="part", required=True, parser_class=OneLineParser)
@@ -353,6 +370,8 @@ def main(argv=None, prog: str = "gaitjax study minitaur") -> int:
                                 f"(axes: {', '.join(best.values)})")
             print("chosen: " + ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}"
                                          for k, v in chosen.items()))
+            for line in grid_edges(cands, chosen):
+                print(line)
             for spec, out in zip(a.apply, a.output):
                 import os
 
