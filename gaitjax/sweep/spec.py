@@ -509,8 +509,8 @@ def holds_results_of(stored_hash, stored_content, spec: "Spec") -> bool:
     ``stored_content`` (None where unknown) holds ``spec``'s results: the same hash, or contents
     that differ only by ``defaults`` entries the file lacks. Those are parameters added to the
     code after the file was written; a parameter is added with the default that keeps the code's
-    former behaviour (as every ``leg.*`` or ``terrain.*`` default reproduces the model's own
-    value), so the file's results are this spec's. A changed or removed default, or any other
+    former behaviour (as every ``leg.*`` default is the MJCF model's own value), so the file's
+    results are this spec's. A changed or removed default, or any other
     difference, still makes it another spec's file."""
     if stored_hash == spec.content_hash():
         return True
