@@ -24,15 +24,24 @@ from gaitjax.metrics import G
 
 
 def energy_parts(torque, omega, k_t: float, resistance: float, dt: float) -> dict:
-    """Energies (J) over frames of one rollout: ``torque`` and ``omega`` (n, motors)."""
+    """Energies (J) over frames of one rollout: ``torque`` and ``omega`` (n, motors). The
+    electrical power is the metrics' own (M1), ``motor_power_each``, with and without
+    regeneration."""
+    from gaitjax.metrics import motor_power_each
+    from gaitjax.robots.base import MotorModel
+
     mech = torque * omega
     copper = resistance * (torque / k_t) ** 2
-    p = mech + copper
+
+    def elec(regen: bool) -> float:
+        m = MotorModel(k_t=k_t, resistance=resistance, torque_limit=float("inf"), regen=regen)
+        return float(np.sum(np.asarray(motor_power_each(torque, omega, m))) * dt)
+
     return {"positive": float(np.sum(np.maximum(mech, 0.0)) * dt),
             "negative": float(np.sum(np.minimum(mech, 0.0)) * dt),
             "copper": float(np.sum(copper) * dt),
-            "clipped": float(np.sum(np.maximum(p, 0.0)) * dt),
-            "unclipped": float(np.sum(p) * dt)}
+            "clipped": elec(False),
+            "unclipped": elec(True)}
 
 
 def f_e(e_motors: float, p_electronics: float, window_time: float, mass: float, distance: float) -> float:
