@@ -40,3 +40,28 @@ def test_f_e_is_the_metrics_specific_resistance(eb):
     assert eb.f_e(e_motors, p_el, t, mass, d) == pytest.approx(want, rel=1e-6)
     assert eb.f_e(e_motors, p_el, t, mass, d) == pytest.approx((80 + 60) / (7 * G * 1.6))
     assert math.isinf(eb.f_e(e_motors, p_el, t, mass, 0.0)) and math.isinf(eb.f_e(e_motors, p_el, t, mass, -0.1))
+
+
+def test_contact_work_splits_a_pyramid_into_normal_and_tangential_power_exactly(eb):
+    # one condim-3 contact on a 5-dof system: normal row J_n, tangent rows J_t1, J_t2, friction
+    # mu = (0.9, 0.7); forces chosen in the contact frame (f_n = 10, f_t = (3, -2)) and put on
+    # the pyramid's four edges J_n +- mu_k J_tk as the solver's rows are
+    rng = np.random.default_rng(3)
+    Jn, Jt = rng.normal(size=5), rng.normal(size=(2, 5))
+    mu = np.array([0.9, 0.7])
+    fn, ft = 10.0, np.array([3.0, -2.0])
+    # edge forces: sum = f_n, mu_k (f+ - f-) = f_tk; split the normal evenly over the two pairs
+    edges = []
+    for k in range(2):
+        d = ft[k] / mu[k]
+        edges += [fn / 4 + d / 2, fn / 4 - d / 2]
+    f = np.array([0.0] + edges)  # one row of another constraint before the contact
+    J = np.vstack([rng.normal(size=5)] + [Jn + s * mu[k] * Jt[k] for k in range(2) for s in (1, -1)])
+    v = rng.normal(size=5)
+    pn, pt = eb.contact_work(f, J, 1, 3, mu, v)
+    assert pn == pytest.approx(fn * (Jn @ v))
+    assert pt == pytest.approx(float(ft @ (Jt @ v)))
+    assert pn + pt == pytest.approx(float(f[1:] @ (J[1:] @ v)))  # the rows' own power
+    # a frictionless contact (condim 1) is one normal row
+    pn1, pt1 = eb.contact_work(np.array([4.0]), Jn[None], 0, 1, mu, v)
+    assert pn1 == pytest.approx(4.0 * (Jn @ v)) and pt1 == 0.0

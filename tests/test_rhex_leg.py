@@ -298,3 +298,27 @@ def test_a_hot_run_flags_overheating_where_and_when_it_happens(recorded):
     # the cool run never reaches the limit: its distance is the whole run's, flagged as such
     assert out["overheated"][0] == 0 and out["overheat_time"][0] == pytest.approx(ev.duration)
     assert out["overheat_distance"][0] == pytest.approx(float(traj["qpos"][0][-1, 0]) - x0, abs=1e-4)
+
+
+def test_the_energy_books_of_a_walk_close_and_each_part_is_the_physics_own(recorded):
+    """benchmarks/rhex_energy_budget.py --dissipation on the recorded walk: every tick replayed in
+    the C engine, the motors' work less every loss less the change of mechanical energy leaves a
+    small residual, and the parts match what the trajectory gives by hand."""
+    from conftest import benchmark_module
+
+    ev, out, traj = recorded
+    with benchmark_module("rhex_energy_budget") as eb:
+        row = {"clock.omega": np.array([1.5], np.float32), "thermal.c_th": np.array([THERMAL["c_th"][0]], np.float32)}
+        W = eb.dissipation(ev, row, traj["qpos"][0], traj["qvel"][0], traj["ctrl"][0])
+    n0, dt = ev.n_settle, ev.dt
+    v = np.asarray(traj["qvel"][0][n0:], np.float64)
+    hips = np.asarray(ev.robot.act_qvel)
+    # the motors' work on the displacement each tick produced, from the recorded torques
+    want = float(np.sum(np.asarray(traj["torque"][0][n0:], np.float64) * v[:, hips]) * dt)
+    assert W["motors"] == pytest.approx(want, rel=1e-3) and W["motors"] > 0.5
+    # the hips' dampers as the model sets them, from the recorded speeds
+    b = float(ev.robot.mj_model.dof_damping[hips[0]])
+    assert W["damp_actuated"] == pytest.approx(b * float(np.sum(v[:, hips] ** 2)) * dt, rel=1e-6)
+    assert W["damp_slide"] > 0 and W["damp_hinge"] > 0 and W["slip"] > 0
+    # the books close: what the named parts do not account for is a few per cent of the work
+    assert abs(W["residual"]) < 0.1 * W["motors"], W
