@@ -134,7 +134,8 @@ def test_bend_deflects_under_a_push_by_the_torque_over_the_stiffness(rhex, stand
 
 
 def test_leg_compliance_is_sweepable_and_reaches_the_physics(rhex):
-    """``leg.*`` set the six legs' slide / bend stiffness and damping and nothing else; the values
+    """``leg.*`` set the six legs' slide / bend stiffness and damping (and the hips' damping) and
+    nothing else; the values
     they write are the ones the engine integrates: at half the radial stiffness (written by the
     parameter into the MJX model, read back into the C engine's) the standing springs sag twice as
     far, by the load over the new stiffness."""
@@ -145,8 +146,10 @@ def test_leg_compliance_is_sweepable_and_reaches_the_physics(rhex):
     mx = mjx.put_model(m)
     spring = [m.joint(f"{leg}_spring").id for leg in rhex.legs]
     bend = [m.joint(f"{leg}_bend").id for leg in rhex.legs]
+    hip = [m.joint(f"{leg}_hip").id for leg in rhex.legs]
     for name, joints, field in (("leg.radial_k", spring, "stiffness"), ("leg.bend_k", bend, "stiffness"),
-                                ("leg.radial_c", spring, "damping"), ("leg.bend_c", bend, "damping")):
+                                ("leg.radial_c", spring, "damping"), ("leg.bend_c", bend, "damping"),
+                                ("leg.hip_c", hip, "damping")):
         assert mps[name].spec.default_number == pytest.approx(
             m.jnt_stiffness[joints[0]] if field == "stiffness" else m.dof_damping[m.jnt_dofadr[joints[0]]])
         out = mps[name].apply(mx, 123.0)

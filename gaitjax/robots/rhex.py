@@ -49,7 +49,10 @@ limits torque at speed (the motor's torque-speed line):
 
     k_t (-V - k_t omega) / R  <=  tau  <=  k_t (V - k_t omega) / R                      (R1)
 
-so the no-load speed is V / k_t = 30.9 rad/s. Electrical power per motor is
+so the no-load speed is V / k_t = 30.9 rad/s. Each hip hinge also has a viscous loss of 0.02 N m
+s/rad (``damping`` in models/rhex.xml, the gearbox's; no source gives it), sweepable as
+``leg.hip_c``: at the no-load speed it would take 19 W from each hip, and it is where most of a
+gait's mechanical work goes (gaitjax/studies/RHEX.md, "Where does the run's mechanical work go?"). Electrical power per motor is
 ``tau omega + R (tau / k_t)^2`` (no regeneration), as for every gaitjax robot; the total power of
 the seed's f_e (footnote 6) adds a constant 15 W for the computer, amplifiers and sensors.
 
@@ -275,6 +278,7 @@ LEG_PARAMS = {
     "radial_c": ("spring", "damping", "N s/m", 1e3, "radial damping of each leg (its slide)"),
     "bend_k": ("bend", "stiffness", "N m/rad", 1e4, "bending stiffness of each leg (its hinge at the hip)"),
     "bend_c": ("bend", "damping", "N m s/rad", 1e2, "bending damping of each leg (its hinge at the hip)"),
+    "hip_c": ("hip", "damping", "N m s/rad", 1e1, "viscous loss of each hip's gearbox (the hip hinge's damping)"),
 }
 
 
@@ -292,8 +296,8 @@ def _joint_field(jnt_ids, dof_ids, field: str):
 
 
 def leg_params(m) -> tuple[ModelParam, ...]:
-    """``leg.*``: the six legs' radial and bending stiffness and damping (``LEG_PARAMS``), their
-    defaults read from the MJCF model ``m``."""
+    """``leg.*``: the six legs' radial and bending stiffness and damping and their hips' viscous
+    loss (``LEG_PARAMS``), their defaults read from the MJCF model ``m``."""
     out = []
     for name, (suffix, field, unit, hi, doc) in LEG_PARAMS.items():
         jnt = [int(m.joint(f"{leg}_{suffix}").id) for leg in LEGS]
