@@ -142,7 +142,7 @@ def tick_fields(ev, mx, params, qpos, qvel, ctrl) -> dict:
 
 
 def contact_work(efc_force, efc_J, efc_address: int, dim: int, mu, v) -> tuple[float, float]:
-    """Power (W) of one contact's force on the velocity ``v`` (nv,), split exactly into its
+    """(W2): the power (W) of one contact's force on the velocity ``v`` (nv,), split exactly into its
     normal part f_n v_n and its tangential part f_t . v_t, from its rows of a pyramidal cone:
     ``dim`` (the contact's condim) gives 2 (dim - 1) rows (one row, a frictionless contact,
     when ``dim`` is 1), row 2k and 2k + 1 the edges J_n +- mu_k J_tk with forces f_2k, f_2k+1 >= 0.
@@ -166,7 +166,7 @@ PARTS = ("motors", "damp_slide", "damp_hinge", "damp_actuated", "touchdown", "sl
 
 
 def dissipation(ev, flat_row: dict, qpos, qvel, ctrl) -> dict:
-    """Work (J) of each part of :data:`PARTS` over the metrics window of one recorded rollout
+    """(W1): the work (J) of each part of :data:`PARTS` over the metrics window of one recorded rollout
     (frames (n_steps, ...) of ``qpos``, ``qvel``, ``ctrl``; frame f the state after tick f):
     the motors' work (positive: into the robot), each loss as work taken out (positive: lost),
     ``d_energy`` the mechanical energy's change and ``residual`` = motors - losses - d_energy."""
