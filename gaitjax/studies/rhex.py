@@ -56,6 +56,8 @@ Run ``gaitjax study rhex -o rhex.h5``. Two parts (``--only table1`` / ``--only s
   coordination spec's ``[fixed]`` (``<output>.coordination.toml``), e.g. of the GPU spec
   ``sweeps/rhex_coordination_plane.toml`` (64 x 64 x 8, 4 m runs).
 - **Slopes** (``--only slopes``, Table II and section IV-A.3): :mod:`gaitjax.studies.rhex_slopes`.
+- **Overheating** (``--only overheating``, Table II's distance before a motor overheats):
+  :mod:`gaitjax.studies.rhex_overheat`.
 
 The HDF5 file (netCDF-4): ``table1`` over ``gait`` (before, after_fe, after_fs) with ``f_e``,
 ``f_s``, ``speed`` and ``survival``, each with ``_lo``, ``_hi``, ``_n``, the seed's values and the
@@ -780,9 +782,9 @@ def coordination_file(arg: str, out: str, log=print) -> str:
 def main(argv=None, prog: str = "gaitjax study rhex") -> int:
     ap = OneLineParser(prog=prog, description=__doc__.splitlines()[0])
     ap.add_argument("-o", "--output", default="rhex.h5", help="HDF5 results file")
-    ap.add_argument("--only", choices=("table1", "sweet-spots", "slopes"), action="append",
+    ap.add_argument("--only", choices=("table1", "sweet-spots", "slopes", "overheating"), action="append",
                     help="a part (repeatable; default table1 and sweet-spots; slopes: "
-                         "gaitjax.studies.rhex_slopes)")
+                         "gaitjax.studies.rhex_slopes; overheating: gaitjax.studies.rhex_overheat)")
     ap.add_argument("--replicates", type=int, default=REPLICATES, help="rollouts per Table I gait")
     ap.add_argument("--fe-after", default=None,
                     help="Table I's f_e optimisation: its file (every descent) or name=value,... settings")
@@ -803,9 +805,10 @@ def main(argv=None, prog: str = "gaitjax study rhex") -> int:
                          "file in the coordination spec's [fixed] (written to OUTPUT.coordination.toml)")
     ap.add_argument("--plot", default=None, metavar="PNG",
                     help="the sweet spots' figure: each panel's mean map, the confidence region, the minima")
-    from gaitjax.studies import rhex_slopes
+    from gaitjax.studies import rhex_overheat, rhex_slopes
 
     rhex_slopes.add_arguments(ap)
+    rhex_overheat.add_arguments(ap)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--resamples", type=int, default=2000, help="bootstrap resamples of Table I's intervals")
     ap.add_argument("--level", type=float, default=0.95, help="confidence level of Table I's intervals")
@@ -832,9 +835,13 @@ def main(argv=None, prog: str = "gaitjax study rhex") -> int:
 
         setup()  # as the gaitjax command does: quiet logs, GAITJAX_CACHE (default ~/.cache/gaitjax)
         say = lambda s: print(s, file=sys.stderr, flush=True)  # noqa: E731
-        t1 = spots = slope_res = None
+        t1 = spots = slope_res = heat_res = None
+        if a.overheat_spec and "overheating" not in only:
+            raise UserError("--overheat-spec applies to the overheating part (--only overheating)")
         if "slopes" in only:
             slope_res = rhex_slopes.run(a, say)
+        if "overheating" in only:
+            heat_res = rhex_overheat.run(a, say)
         if "table1" in only:
             t1 = table_one(replicates=a.replicates, seed=a.seed, after={"f_e": a.fe_after, "f_s": a.fs_after},
                            resamples=a.resamples, level=a.level, duration=a.duration, settle=a.settle,
@@ -865,6 +872,8 @@ def main(argv=None, prog: str = "gaitjax study rhex") -> int:
                 write_table_one(f, t1)
             if slope_res is not None:
                 rhex_slopes.write(f, slope_res, a.level)
+            if heat_res is not None:
+                rhex_overheat.write(f, heat_res, a.level)
             if spots is not None:
                 write_sweet_spots(f, spots, path, a.metric, "clock.k_ff", "clock.k_cd", a.min_survival,
                                   spot_level)
@@ -882,6 +891,8 @@ def main(argv=None, prog: str = "gaitjax study rhex") -> int:
         print(table_one_report(t1))
     if slope_res is not None:
         print(rhex_slopes.report(slope_res))
+    if heat_res is not None:
+        print(rhex_overheat.report(heat_res))
     if spots is not None:
         print(sweet_spots_report(spots, path, a.metric, level=spot_level))
         print(plane_report(plane))
