@@ -87,6 +87,16 @@ def describe(f, title: str, versions: Mapping | None = None, history: str | None
         a["history"] = (old + "\n" if old else "") + f"{now()} {history}"
 
 
+def fresh_group(f, name: str, **attrs):
+    """A new group ``name`` of ``f``, replacing one of that name (a study part written again into
+    its file), with ``attrs``."""
+    if name in f:
+        del f[name]
+    g = f.create_group(name)
+    set_attrs(g, attrs)
+    return g
+
+
 def set_attrs(d, attrs) -> None:
     for k, a in attrs.items():
         if a is not None:

@@ -398,9 +398,7 @@ def write_table_one(f, t1) -> None:
     from gaitjax.store import netcdf
     from gaitjax.studies import intervals as ci
 
-    if "table1" in f:
-        del f["table1"]
-    g = f.create_group("table1")
+    g = netcdf.fresh_group(f, "table1")
     s = t1["settings"]
     rows = [t1["gaits"][k] for k in GAITS]
     ci.write_table(g, "gait", GAITS, _quantity_columns(rows), s["level"],
@@ -516,9 +514,7 @@ def write_sweet_spots(f, spots, path, metric: str, x: str, y: str, min_survival:
     from gaitjax.store import netcdf
     from gaitjax.studies import intervals as ci
 
-    if "sweet_spots" in f:
-        del f["sweet_spots"]
-    g = f.create_group("sweet_spots")
+    g = netcdf.fresh_group(f, "sweet_spots")
     labels = [", ".join(f"{k}={v}" for k, v in s["panel"].items()) or "all" for s in spots]
     num = lambda v: math.nan if v is None else float(v)  # noqa: E731
     ci.write_table(g, "panel", labels, {metric: {

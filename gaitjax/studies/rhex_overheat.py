@@ -163,11 +163,8 @@ def write(f, res: dict, level: float) -> None:
     """Group ``overheating`` (replacing it), one subgroup per gait."""
     from gaitjax.store import netcdf
 
-    if "overheating" in f:
-        del f["overheating"]
-    top = f.create_group("overheating")
-    top.attrs.update({"rule": RULE, "ci_level": float(level),
-                      "ci_method": "order statistics of the median (distribution-free, binomial coverage)"})
+    top = netcdf.fresh_group(f, "overheating", rule=RULE, ci_level=float(level),
+                             ci_method="order statistics of the median (distribution-free, binomial coverage)")
     for g, r in res.items():
         grp = top.create_group(g)
         d = netcdf.scale(grp, "angle", r["angles"], units="degree", long_name=AXIS)

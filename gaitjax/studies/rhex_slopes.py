@@ -244,14 +244,11 @@ def write(f, res: dict, level: float) -> None:
     """Group ``slopes`` (replacing it), one subgroup per task and gait."""
     from gaitjax.store import netcdf
 
-    if "slopes" in f:
-        del f["slopes"]
-    top = f.create_group("slopes")
-    top.attrs.update({"v_min": V_MIN, "s_max": S_MAX, "ci_level": float(level),
-                      "ci_method": "Clopper-Pearson exact binomial interval, pointwise per angle",
-                      "steepest_rule": "estimate: last angle of the run from the gentlest with success >= 0.5; "
-                                       "lo: the same run with the interval's lower end >= 0.5; hi: the last angle "
-                                       "whose upper end is >= 0.5"})
+    top = netcdf.fresh_group(f, "slopes", v_min=V_MIN, s_max=S_MAX, ci_level=float(level),
+                             ci_method="Clopper-Pearson exact binomial interval, pointwise per angle",
+                             steepest_rule="estimate: last angle of the run from the gentlest with success >= 0.5; "
+                                           "lo: the same run with the interval's lower end >= 0.5; hi: the last "
+                                           "angle whose upper end is >= 0.5")
     nan = lambda v: math.nan if v is None else float(v)  # noqa: E731
     for (task, g), r in res.items():
         grp = top.create_group(f"{task}_{g}")
