@@ -3,6 +3,7 @@ rules of gaitjax/studies/RHEX.md, "How the climb falls" and "Why the hand-made t
 
     python benchmarks/rhex_slope_record.py climb [--angles 12.5,20] [--n 16] [--spec sweeps/rhex_climb_limit_cpu.toml]
     python benchmarks/rhex_slope_record.py traverse [--angles 0] [--n 16] [--spec sweeps/rhex_slopes_traverse.toml]
+    python benchmarks/rhex_slope_record.py turnback --angles 15 --n 4 --spec sweeps/rhex_overheat_climb_15deg.toml
 
 The gait is the spec's ``[fixed]`` values (the first value of any other axis it sweeps: for the
 climb-limit spec the shipped friction 0.9 and kp 15), recorded at each angle (``terrain.climb``
@@ -28,6 +29,12 @@ part, the integral of w cos(psi) (u, w: the chassis's forward and sideways veloc
 frame, in the floor plane; psi its heading), by the recorded velocities. Printed per rollout: Y,
 both parts, the heading's change, and the rule's verdict (a turn or a crab where one part is at
 least 80 % of Y in 12 rollouts or more).
+
+**turnback** (the rule "Why do the climbs turn back?"): per rollout the highest uphill progress
+and when, the first time after it that the progress is back below zero, and the chassis's
+heading against uphill at both; the rollout turns (beyond 90 deg), slides back (within 45 deg),
+goes down sideways, or stays up; a mode is named when at least 3 of 4 (n - 1 of n, at least 3)
+share it.
 
 Exit status 2 on bad input.
 """
@@ -194,16 +201,40 @@ def climb_verdict(rows) -> str:
             f"it ahead, {len(falls) - len(up)} nose down")
 
 
+def turnback(qpos: np.ndarray, t: np.ndarray) -> dict:
+    """A climb's way back down over recorded frames (n, nq) at times ``t`` (n,): the highest
+    uphill progress (world x from the first frame; uphill is +x on ``terrain.climb``) and when,
+    the first time after it that the progress falls below zero (None: never), and the chassis's
+    heading against uphill (deg, in [0, 180]) at both."""
+    x = np.asarray(qpos[:, 0], np.float64) - float(qpos[0, 0])
+    k = int(np.argmax(x))
+    after = np.flatnonzero(x[k:] < 0.0)
+    j = None if after.size == 0 else k + int(after[0])
+    off = lambda f: abs(math.degrees(math.remainder(heading(qpos[f, 3:7]), 2 * math.pi)))  # noqa: E731
+    return {"peak": float(x[k]), "t_peak": float(t[k]), "head_peak": off(k),
+            "t_back": None if j is None else float(t[j]), "head_back": None if j is None else off(j),
+            "end": float(x[-1])}
+
+
+def turnback_mode(r: dict) -> str:
+    """The rule's class of one rollout: turn (heading beyond 90 deg from uphill when it is back
+    below its start), slide back (within 45 deg), sideways, or stays up (never back below)."""
+    if r["t_back"] is None:
+        return "stays up"
+    h = r["head_back"]
+    return "turn" if h > 90 else "slide back" if h <= 45 else "sideways"
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("what", choices=("climb", "traverse"))
+    p.add_argument("what", choices=("climb", "traverse", "turnback"))
     p.add_argument("--spec", help="the gait's spec (default: sweeps/rhex_climb_limit_cpu.toml for "
                                   "climb, sweeps/rhex_slopes_traverse.toml for traverse)")
     p.add_argument("--angles", help="slopes (deg), comma-separated (default 12.5,20 / 0)")
     p.add_argument("--n", type=int, default=16, help="rollouts an angle")
     p.add_argument("--window", type=float, default=0.25, help="climb: s before the fall")
     a = p.parse_args(argv)
-    climb = a.what == "climb"
+    climb = a.what in ("climb", "turnback")
     spec_path = a.spec or ("sweeps/rhex_climb_limit_cpu.toml" if climb else "sweeps/rhex_slopes_traverse.toml")
     angles_text = a.angles or ("12.5,20" if climb else "0")
     try:
@@ -229,6 +260,20 @@ def main(argv=None) -> int:
                 print(f"  {j:2d}: Y {r['Y']:+.3f} m (positions {r['Y_pos']:+.3f}): heading part {r['turn']:+.3f}, "
                       f"sideways part {r['crab']:+.3f}; heading change {math.degrees(r['dpsi']):+.0f} deg; "
                       f"f_t {r['f_t']:.3f} m per 2 m")
+        return 0
+    if a.what == "turnback":
+        t = ev.time
+        for k, ang in enumerate(angles):
+            rows = [turnback(tr["qpos"][k * a.n + j], t) for j in range(a.n)]
+            modes = [turnback_mode(r) for r in rows]
+            top = max(set(modes), key=modes.count)
+            verdict = f"{top} ({modes.count(top)} of {a.n})" if modes.count(top) >= max(3, a.n - 1) else \
+                "no mode shared by enough: " + ", ".join(f"{m} {modes.count(m)}" for m in sorted(set(modes)))
+            print(f"\n== {ang:g} deg: {verdict}")
+            for j, (r, m) in enumerate(zip(rows, modes)):
+                back = "never" if r["t_back"] is None else f"at {r['t_back']:.1f} s, heading {r['head_back']:.0f} deg"
+                print(f"  {j:2d}: highest {r['peak']:+.2f} m at {r['t_peak']:.1f} s (heading {r['head_peak']:.0f} deg "
+                      f"from uphill); back below the start {back}; at the end {r['end']:+.1f} m: {m}")
         return 0
     for ang, rows in analyse_climb(spec, ev, out, tr, angles, a.n, a.window):
         print(f"\n== {ang:g} deg: {sum(r['fell'] for r in rows)} of {len(rows)} fell; {climb_verdict(rows)}")
