@@ -101,9 +101,9 @@ def copy_changed_fields(m, mx, base) -> list[str]:
 
 def row_model(ev, flat_row: dict):
     """The model one rollout of ``ev`` with the flat parameters ``flat_row`` ({name: value or
-    (1,) array}) stepped: its mjx
-    model after the robot's model-field overrides (as :func:`gaitjax.rollout.rollout` applies
-    them), its nested parameters (scalars), and a C-engine copy with the same fields."""
+    (1,) array}) stepped: its mjx model after the robot's model-field overrides (as
+    :func:`gaitjax.rollout.rollout` applies them), its nested parameters (scalars), and a
+    C-engine copy with the same fields."""
     import copy
 
     import jax
@@ -141,7 +141,7 @@ def tick_fields(ev, mx, params, qpos, qvel, ctrl) -> dict:
     return {k: np.asarray(v) for k, v in out.items()}
 
 
-def contact_work(efc_force, efc_J, efc_address: int, dim: int, mu, v) -> tuple[float, float]:
+def contact_work(efc_force, efc_J, efc_address: int, dim: int, v) -> tuple[float, float]:
     """(W2): the power (W) of one contact's force on the velocity ``v`` (nv,), split exactly into its
     normal part f_n v_n and its tangential part f_t . v_t, from its rows of a pyramidal cone:
     ``dim`` (the contact's condim) gives 2 (dim - 1) rows (one row, a frictionless contact,
@@ -157,7 +157,6 @@ def contact_work(efc_force, efc_J, efc_address: int, dim: int, mu, v) -> tuple[f
     for k in range(dim - 1):
         # mu_k f_tk v_tk = mu_k (f+ - f-) (Jv+ - Jv-) / (2 mu_k): mu cancels
         tang += float((f[2 * k] - f[2 * k + 1]) * (Jv[2 * k] - Jv[2 * k + 1]) / 2)
-    del mu
     return fn * vn, tang
 
 
@@ -173,6 +172,8 @@ def dissipation(ev, flat_row: dict, qpos, qvel, ctrl) -> dict:
     import mujoco
 
     mx, params, m = row_model(ev, flat_row)
+    if int(m.opt.cone) != int(mujoco.mjtCone.mjCONE_PYRAMIDAL):
+        raise ValueError("the contact split (W2) reads a pyramidal cone's rows; this model's cone is elliptic")
     m.opt.jacobian = mujoco.mjtJacobian.mjJAC_DENSE
     m.opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_ENERGY)
     d = mujoco.MjData(m)
@@ -216,7 +217,7 @@ def dissipation(ev, flat_row: dict, qpos, qvel, ctrl) -> dict:
             c = d.contact[i]
             if c.efc_address < 0:
                 continue
-            pn, pt = contact_work(d.efc_force, J, c.efc_address, int(c.dim), c.friction, v)
+            pn, pt = contact_work(d.efc_force, J, c.efc_address, int(c.dim), v)
             if c.geom1 in floor or c.geom2 in floor:
                 W["touchdown"] -= pn * dt
                 W["slip"] -= pt * dt

@@ -58,10 +58,10 @@ def test_contact_work_splits_a_pyramid_into_normal_and_tangential_power_exactly(
     f = np.array([0.0] + edges)  # one row of another constraint before the contact
     J = np.vstack([rng.normal(size=5)] + [Jn + s * mu[k] * Jt[k] for k in range(2) for s in (1, -1)])
     v = rng.normal(size=5)
-    pn, pt = eb.contact_work(f, J, 1, 3, mu, v)
+    pn, pt = eb.contact_work(f, J, 1, 3, v)
     assert pn == pytest.approx(fn * (Jn @ v))
     assert pt == pytest.approx(float(ft @ (Jt @ v)))
     assert pn + pt == pytest.approx(float(f[1:] @ (J[1:] @ v)))  # the rows' own power
     # a frictionless contact (condim 1) is one normal row
-    pn1, pt1 = eb.contact_work(np.array([4.0]), Jn[None], 0, 1, mu, v)
+    pn1, pt1 = eb.contact_work(np.array([4.0]), Jn[None], 0, 1, v)
     assert pn1 == pytest.approx(4.0 * (Jn @ v)) and pt1 == 0.0
