@@ -99,15 +99,9 @@ def distance_summary(distance, overheated, overheat_time, failed, time_upright, 
 
 def evaluate_file(path: str, level: float = 0.95) -> dict:
     """(I4) of a replicated overheating results file: per slope (degrees) the summary."""
-    from gaitjax.store.sweep_read import read_results
+    from gaitjax.studies.rhex_slopes import read_angle_file
 
-    axes, data, attrs = read_results(path)
-    if AXIS not in axes or len(axes) != 1:
-        raise UserError(f"{path}: an overheating file sweeps only {AXIS} (axes: {', '.join(axes)})")
-    if not attrs.get("replicates"):
-        raise UserError(f"{path}: a single-draw file; the distances need [replicates]")
-    if not np.asarray(data["done"]).all():
-        raise UserError(f"{path}: the sweep is not finished")
+    axes, data, attrs = read_angle_file(path, AXIS, "an overheating file", "the distances")
     missing = [k for k in ("overheat_distance", "overheated", "overheat_time") if k not in data]
     if missing:
         raise UserError(f"{path}: no {', '.join(missing)} (not a RHex results file with the thermal model)")

@@ -171,19 +171,27 @@ def run_spec(path: str, target: str, axis: str, log=print) -> str:
     return target
 
 
-def evaluate_file(task: str, path: str, level: float = 0.95) -> dict:
-    """(I1)-(I3) of a replicated slope results file: the angle axis in degrees, the counts and
-    the steepest slope."""
+def read_angle_file(path: str, axis: str, what: str, need: str):
+    """A finished, replicated results file that sweeps ``axis`` alone (a slope's angle):
+    ``read_results``' axes, data and attributes, or a UserError naming what is wrong with it
+    (``what``: the file's kind, ``need``: who needs replicates, for the messages)."""
     from gaitjax.store.sweep_read import read_results
 
     axes, data, attrs = read_results(path)
-    axis = TASKS[task]["axis"]
     if axis not in axes or len(axes) != 1:
-        raise UserError(f"{path}: a slope file sweeps only {axis} (axes: {', '.join(axes)})")
+        raise UserError(f"{path}: {what} sweeps only {axis} (axes: {', '.join(axes)})")
     if not attrs.get("replicates"):
-        raise UserError(f"{path}: a single-draw file; the slopes need [replicates]")
+        raise UserError(f"{path}: a single-draw file; {need} need [replicates]")
     if not np.asarray(data["done"]).all():
         raise UserError(f"{path}: the sweep is not finished")
+    return axes, data, attrs
+
+
+def evaluate_file(task: str, path: str, level: float = 0.95) -> dict:
+    """(I1)-(I3) of a replicated slope results file: the angle axis in degrees, the counts and
+    the steepest slope."""
+    axis = TASKS[task]["axis"]
+    axes, data, attrs = read_angle_file(path, axis, "a slope file", "the slopes")
     window = float(attrs["duration"]) - float(attrs["settle"])
     ok = success(task, data, window)
     deg = np.round(np.degrees(np.asarray(axes[axis], np.float64)), 6)  # the specs give radians to 8 digits
