@@ -1,7 +1,8 @@
 """RHex seed ("Gait Generation and Optimization for Legged Robots"): Table I and the sweet spots
 of the coordination plane (Fig. 6), every measured entry with its interval over replicates.
 
-Run ``gaitjax study rhex -o rhex.h5``. Two parts (``--only table1`` / ``--only sweet-spots``):
+Run ``gaitjax study rhex -o rhex.h5``. Four parts (``--only table1`` / ``sweet-spots`` / ``slopes``
+/ ``overheating``; the default is the first two):
 
 - **Table I** (section IV-A.1, optimisation of the walking gait for f_e and f_s): the seed lists,
   for the f_e and the f_s optimisation, the specific resistance and the velocity before and
