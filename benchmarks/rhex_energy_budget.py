@@ -30,6 +30,7 @@ error. Each part is printed per newton of weight and metre travelled, as f_e."""
 from __future__ import annotations
 
 import argparse
+import functools
 import sys
 
 import numpy as np
@@ -71,14 +72,13 @@ TICK_FIELDS = ("pair_margin", "pair_gap", "pair_friction", "pair_solref", "pair_
                "geom_margin", "geom_gap", "geom_friction", "geom_solref", "geom_solimp")
 
 
-def copy_changed_fields(m, mx, base) -> list[str]:
+def copy_changed_fields(m, mx, base) -> None:
     """Into the C model ``m``, every field of the mjx model ``mx`` (and of its ``opt``) that
     differs from ``base`` (the model ``m`` was put from) and that ``m`` has with the same
-    shape. Returns the names copied."""
+    shape."""
     import dataclasses
 
-    done = []
-    for tgt, new, old, pre in ((m, mx, base, ""), (m.opt, mx.opt, base.opt, "opt.")):
+    for tgt, new, old in ((m, mx, base), (m.opt, mx.opt, base.opt)):
         for f in dataclasses.fields(new):
             if not hasattr(tgt, f.name) or f.name == "opt":
                 continue
@@ -93,10 +93,6 @@ def copy_changed_fields(m, mx, base) -> list[str]:
                 cur[...] = a
             elif np.ndim(cur) == 0 and a.ndim == 0:
                 setattr(tgt, f.name, a.item())
-            else:
-                continue
-            done.append(pre + f.name)
-    return done
 
 
 def row_model(ev, flat_row: dict):
@@ -108,25 +104,25 @@ def row_model(ev, flat_row: dict):
 
     import jax
 
+    from gaitjax.rollout import apply_model_params
+
     params = jax.tree.map(lambda x: x[0], ev.full_params({k: np.atleast_1d(v) for k, v in flat_row.items()}, 1))
-    mx = ev.start.mx
-    for mp in ev.robot.model_params:
-        mx = mp.apply(mx, params[mp.spec.component][mp.spec.leaf])
+    mx = apply_model_params(ev.robot, ev.start.mx, params)
     m = copy.deepcopy(ev.robot.mj_model)
     copy_changed_fields(m, mx, ev.start.mx)
     return mx, params, m
 
 
-def tick_fields(ev, mx, params, qpos, qvel, ctrl) -> dict:
-    """Per state (frames (n, ...) of ``qpos``, ``qvel``, ``ctrl``): the :data:`TICK_FIELDS` of
-    the model the robot's ``act`` sets for a tick that starts from that state (its kinematics
-    from the state, its physics state from ``physics_init``)."""
+@functools.lru_cache(maxsize=None)
+def _tick_fields_fn(ev):
+    """The jitted per-state :data:`TICK_FIELDS` of ``ev``'s robot (built and compiled once per
+    evaluator, whatever the rollout replayed)."""
     import jax
     from mujoco import mjx
 
     robot = ev.robot
     d0 = ev.start.d0
-    names = [n for n in TICK_FIELDS if hasattr(mx, n)]
+    names = [n for n in TICK_FIELDS if hasattr(ev.start.mx, n)]
 
     def one(q, v, u, mx, params):
         d = mjx.kinematics(mx, d0.replace(qpos=q, qvel=v, ctrl=u))
@@ -135,9 +131,15 @@ def tick_fields(ev, mx, params, qpos, qvel, ctrl) -> dict:
         mxt, _, _ = robot.act(mx, d, params, phys, sensors, None)
         return {n: getattr(mxt, n) for n in names}
 
-    f = jax.jit(jax.vmap(one, in_axes=(0, 0, 0, None, None)))
-    dt = d0.qpos.dtype
-    out = f(np.asarray(qpos, dt), np.asarray(qvel, dt), np.asarray(ctrl, dt), mx, params)
+    return jax.jit(jax.vmap(one, in_axes=(0, 0, 0, None, None)))
+
+
+def tick_fields(ev, mx, params, qpos, qvel, ctrl) -> dict:
+    """Per state (frames (n, ...) of ``qpos``, ``qvel``, ``ctrl``): the :data:`TICK_FIELDS` of
+    the model the robot's ``act`` sets for a tick that starts from that state (its kinematics
+    from the state, its physics state from ``physics_init``)."""
+    dt = ev.start.d0.qpos.dtype
+    out = _tick_fields_fn(ev)(np.asarray(qpos, dt), np.asarray(qvel, dt), np.asarray(ctrl, dt), mx, params)
     return {k: np.asarray(v) for k, v in out.items()}
 
 
@@ -188,8 +190,8 @@ def dissipation(ev, flat_row: dict, qpos, qvel, ctrl) -> dict:
     slide = np.array([m.jnt_type[j] == mujoco.mjtJoint.mjJNT_SLIDE for j in dof_jnt])
     act_d = np.array([int(j) in actuated for j in dof_jnt])
     hinge = np.array([m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE for j in dof_jnt]) & ~act_d
-    c_lim = {int(mujoco.mjtConstraint.mjCNSTR_LIMIT_JOINT)}
-    c_fric = {int(mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF), int(mujoco.mjtConstraint.mjCNSTR_FRICTION_TENDON)}
+    c_lim = [int(mujoco.mjtConstraint.mjCNSTR_LIMIT_JOINT)]
+    c_fric = [int(mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF), int(mujoco.mjtConstraint.mjCNSTR_FRICTION_TENDON)]
     W = dict.fromkeys(PARTS, 0.0)
 
     def energy(k):  # kinetic + gravitational + springs' of frame k (no contact term)
@@ -223,9 +225,8 @@ def dissipation(ev, flat_row: dict, qpos, qvel, ctrl) -> dict:
                 W["slip"] -= pt * dt
             else:
                 W["contact_other"] -= (pn + pt) * dt
-        types = d.efc_type
-        W["limits"] -= float(np.sum(P[np.isin(types, list(c_lim))])) * dt
-        W["friction_loss"] -= float(np.sum(P[np.isin(types, list(c_fric))])) * dt
+        W["limits"] -= float(np.sum(P[np.isin(d.efc_type, c_lim)])) * dt
+        W["friction_loss"] -= float(np.sum(P[np.isin(d.efc_type, c_fric)])) * dt
     W["d_energy"] = energy(n1 - 1) - e0
     losses = sum(W[k] for k in PARTS if k not in ("motors", "d_energy", "residual"))
     W["residual"] = W["motors"] - losses - W["d_energy"]

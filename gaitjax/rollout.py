@@ -100,6 +100,14 @@ def make_start(robot: Robot, device=None) -> Start:
     return Start(mx, d0, qpos0, heading)
 
 
+def apply_model_params(robot: Robot, mx, params):
+    """``mx`` with the robot's model-field overrides (``robot.model_params``) set from the nested
+    parameters ``params``, as a rollout steps it (pure, jittable)."""
+    for mp in robot.model_params:
+        mx = mp.apply(mx, params[mp.spec.component][mp.spec.leaf])
+    return mx
+
+
 def rollout(robot: Robot, gait: Gait, params, key, *, n_steps: int, n_settle: int,
             record: bool = False, extras: bool = False, start: Start | None = None):
     """One rollout of ``robot`` driven by ``gait``: the single scanned control tick of gaitjax.
@@ -126,8 +134,7 @@ def rollout(robot: Robot, gait: Gait, params, key, *, n_steps: int, n_settle: in
     mjx = _mjx()
     st = make_start(robot) if start is None else start
     mx = st.mx
-    for mp in robot.model_params:  # this rollout's model-field overrides
-        mx = mp.apply(mx, params[mp.spec.component][mp.spec.leaf])
+    mx = apply_model_params(robot, mx, params)  # this rollout's model-field overrides
     mass = jnp.sum(mx.body_mass)
     dtype = st.d0.qpos.dtype
     k_init, k_gait = jax.random.split(key)

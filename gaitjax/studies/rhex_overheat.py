@@ -60,13 +60,15 @@ def median_interval(n: int, level: float = 0.95) -> tuple[int, float]:
     none reaches it."""
     if n < 1:
         raise ValueError("no values")
-    pmf = [math.comb(n, k) / 2.0**n for k in range(n + 1)]
-    best, cov1 = 1, 1.0 - 2.0 * pmf[0]
+    best, best_cov, cdf = 1, None, 0.0  # cdf: P(B <= l - 1)
     for l in range(1, n // 2 + 1):
-        cov = 1.0 - 2.0 * sum(pmf[:l])
-        if cov >= level:
-            best, cov1 = l, cov
-    return best, max(cov1, 0.0) if n > 1 else 0.0
+        cdf += math.comb(n, l - 1) / 2.0**n
+        cov = 1.0 - 2.0 * cdf
+        if best_cov is None or cov >= level:
+            best, best_cov = l, cov
+        if cov < level:
+            break
+    return best, max(best_cov or 0.0, 0.0)
 
 
 def distance_summary(distance, overheated, overheat_time, failed, time_upright, level: float = 0.95) -> dict:
