@@ -325,3 +325,22 @@ def test_the_energy_books_of_a_walk_close_and_each_part_is_the_physics_own(recor
     assert W["damp_slide"] > 0 and W["damp_hinge"] > 0 and W["slip"] > 0
     # the books close: what the named parts do not account for is a few per cent of the work
     assert abs(W["residual"]) < 0.1 * W["motors"], W
+
+
+def test_drive_viscous_loss_dissipates_the_no_load_loss():
+    """(D1): at the output's no-load speed the coefficient dissipates exactly the motor's no-load
+    loss power k_t I_0 omega_m (the gear turns torque and speed, not power); by hand for the hips:
+    33 x 0.0234 x 0.0369 N m over 9560 rpm / 33 = 30.34 rad/s is 9.39e-4 N m s/rad."""
+    from gaitjax.robots.rhex import HIP_C_DRIVE, drive_viscous_loss
+
+    for kt, i0, n0, N in ((0.0234, 0.0369, 9560.0, 33.0), (0.05, 0.1, 3000.0, 5.0)):
+        c = drive_viscous_loss(kt, i0, n0, N)
+        omega_m = 2 * math.pi * n0 / 60
+        omega_out = omega_m / N
+        assert c * omega_out ** 2 == pytest.approx(kt * i0 * omega_m, rel=1e-12)
+        # the loss torque at the output is the motor's times the ratio
+        assert c * omega_out == pytest.approx(N * kt * i0, rel=1e-12)
+    assert HIP_C_DRIVE == pytest.approx(33 * 0.0234 * 0.0369 / (9560 * 2 * math.pi / 60 / 33), rel=1e-12)
+    assert 9.38e-4 < HIP_C_DRIVE < 9.40e-4
+    # a ratio's square: doubling the gear (same motor) quadruples the output's coefficient
+    assert drive_viscous_loss(kt, i0, n0, 2 * N) == pytest.approx(4 * drive_viscous_loss(kt, i0, n0, N))

@@ -52,7 +52,24 @@ limits torque at speed (the motor's torque-speed line):
 so the no-load speed is V / k_t = 30.9 rad/s. Each hip hinge also has a viscous loss of 0.02 N m
 s/rad (``damping`` in models/rhex.xml, the gearbox's; no source gives it), sweepable as
 ``leg.hip_c``: at the no-load speed it would take 19 W from each hip, and it is where most of a
-gait's mechanical work goes (gaitjax/studies/RHEX.md, "Where does the run's mechanical work go?"). Electrical power per motor is
+gait's mechanical work goes (gaitjax/studies/RHEX.md, "Where does the run's mechanical work go?").
+
+The drive's viscous loss from its catalogue, (D1) (criterion written 2026-12-25, before any
+rollout with it). The motor's catalogue gives its losses at no load: the no-load current I_0 at
+the no-load speed n_0 (maxon "RE 25, 25 mm, graphite brushes, 20 Watt", order number 118752, the
+winding whose torque constant matches ours, May 2017 edition, as transcribed in public notes:
+k_t,m 23.4 mN m/A, I_0 36.9 mA, n_0 9560 rpm; not checked against the PDF here). Taking that loss
+torque as viscous and referring it to the output through the 33:1 gear,
+
+    c_hip = N k_t,m I_0 / (2 pi n_0 / (60 N)) = 33 x 0.0234 x 0.0369 / 30.34 = 9.39e-4 N m s/rad   (D1)
+
+that is 0.0285 N m at 30.3 rad/s. It takes the brushes' and bearings' friction as viscous, so
+below the no-load speed it is low where that friction is Coulomb. The gearhead's own no-load loss
+is not in the catalogue (none is counted), and its efficiency (75 % at best for two stages) is a
+loss proportional to the torque carried, not to speed, so no viscous coefficient stands for it;
+the model leaves it out. The shipped default stays 0.02 (every RHex result so far was measured with
+it); the specs that use (D1) set ``leg.hip_c = 9.39e-4`` in their ``[fixed]``
+(``sweeps/rhex_walk_fe_drive.toml``). Electrical power per motor is
 ``tau omega + R (tau / k_t)^2`` (no regeneration), as for every gaitjax robot; the total power of
 the seed's f_e (footnote 6) adds a constant 15 W for the computer, amplifiers and sensors.
 
@@ -251,6 +268,20 @@ class Hexapod(Robot):
             "overheat_time": jnp.minimum(macc.t_hot, macc.t_last),
             "overheated": macc.hot.astype(jnp.int8),
         }, {}
+
+
+def drive_viscous_loss(k_t_motor: float, i_no_load: float, n_no_load_rpm: float, ratio: float) -> float:
+    """The viscous coefficient (N m s/rad, at the output) of a geared DC drive whose no-load
+    loss is taken as viscous, (D1): the motor's no-load loss torque ``k_t_motor * i_no_load``
+    (N m/A times A), referred to the output through ``ratio``, over the output's no-load speed
+    (``n_no_load_rpm`` at the motor, rpm): ``N k_t I_0 / (2 pi n_0 / (60 N))``. At the no-load
+    speed it dissipates the motor's no-load loss power ``k_t I_0 2 pi n_0 / 60``."""
+    omega_out = 2.0 * math.pi * n_no_load_rpm / 60.0 / ratio
+    return ratio * k_t_motor * i_no_load / omega_out  # (D1)
+
+
+#: (D1) for the hips: maxon RE 25 20 W (118752: k_t 23.4 mN m/A, I_0 36.9 mA, n_0 9560 rpm), 33:1
+HIP_C_DRIVE = drive_viscous_loss(0.0234, 0.0369, 9560.0, 33.0)
 
 
 def stand_qpos() -> np.ndarray:
