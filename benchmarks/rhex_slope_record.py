@@ -4,6 +4,7 @@ rules of gaitjax/studies/RHEX.md, "How the climb falls" and "Why the hand-made t
     python benchmarks/rhex_slope_record.py climb [--angles 12.5,20] [--n 16] [--spec sweeps/rhex_climb_limit_cpu.toml]
     python benchmarks/rhex_slope_record.py traverse [--angles 0] [--n 16] [--spec sweeps/rhex_slopes_traverse.toml]
     python benchmarks/rhex_slope_record.py turnback --angles 15 --n 4 --spec sweeps/rhex_overheat_climb_15deg.toml
+    python benchmarks/rhex_slope_record.py offset --angles 15 --offsets -10,-5,0,5,10 --n 4 --at 15 --spec sweeps/rhex_climb_yaw_cpu.toml
 
 The gait is the spec's ``[fixed]`` values (the first value of any other axis it sweeps: for the
 climb-limit spec the shipped friction 0.9 and kp 15), recorded at each angle (``terrain.climb``
@@ -29,6 +30,16 @@ part, the integral of w cos(psi) (u, w: the chassis's forward and sideways veloc
 frame, in the floor plane; psi its heading), by the recorded velocities. Printed per rollout: Y,
 both parts, the heading's change, and the rule's verdict (a turn or a crab where one part is at
 least 80 % of Y in 12 rollouts or more).
+
+**offset** (the rule "Is the straight climb unstable, or does the gait turn one way?"): the
+slope of ``--angles`` (one angle) turned so that the robot starts with its heading ``--offsets``
+degrees off uphill, ``delta0`` (positive: left of uphill; uphill then lies at psi0 = -delta0 from
+the start heading, +x; ``terrain.climb`` and ``terrain.traverse`` together, (Y1): sin a =
+sin(theta) cos(psi0), sin b = sin(theta) sin(psi0) / cos a, the two applied in that order). Per rollout the signed heading off uphill at ``--at`` seconds, and the verdict: an
+**unstable** straight climb when at the largest offset of each sign at least 3 of 4 (n - 1 of n)
+rollouts have turned further the way they started, by more than 10 deg beyond their start; a
+**bias** when at least all but one of the rollouts at those two offsets, and all but one at offset
+0 (if run), end on the same side; else mixed.
 
 **turnback** (the rule "Why do the climbs turn back?"): per rollout the highest uphill progress
 and when, the first time after it that the progress is back below zero, and the chassis's
@@ -79,6 +90,44 @@ def support_margin(m, d, body: int, floor_geoms: set, angle: float) -> float:
     return float(com[0] - com[2] * math.tan(angle) - min(xs))
 
 
+def slope_rotated(theta: float, psi0: float) -> tuple[float, float]:
+    """(terrain.climb, terrain.traverse) (rad) whose gravity, R_x(-b) R_y(a) g (climb applied
+    first, as the robot's model parameters are), is that of a slope ``theta`` (rad) rising toward
+    the floor direction at ``psi0`` (rad, from +x toward +y), (Y1)."""
+    a = math.asin(math.sin(theta) * math.cos(psi0))
+    b = math.asin(math.sin(theta) * math.sin(psi0) / math.cos(a))  # (Y1)
+    return a, b
+
+
+def signed_off_uphill(qpos: np.ndarray, psi_up: float) -> np.ndarray:
+    """The chassis's heading minus uphill's direction ``psi_up`` (rad), unwrapped over the frames
+    (n, nq): positive where it points left of uphill."""
+    psi = np.unwrap(np.array([heading(q[3:7]) for q in qpos]))
+    return psi - psi_up
+
+
+def offset_verdict(rows: dict, n: int) -> str:
+    """The rule on ``rows`` (start offset delta0 in deg -> the signed headings off uphill, deg,
+    at the reading time): unstable, bias or mixed."""
+    need = max(3, n - 1) if n >= 4 else n
+    pos, neg = max(rows), min(rows)
+    if pos <= 0 or neg >= 0:
+        return "needs offsets of both signs"
+    grew = lambda d0, hs: sum(1 for h in hs if h * d0 > 0 and abs(h) > abs(d0) + 10.0)  # noqa: E731
+    if grew(pos, rows[pos]) >= need and grew(neg, rows[neg]) >= need:
+        return f"unstable: a start off uphill grows on its own side ({grew(pos, rows[pos])} of {n} at {pos:+g} deg, " \
+               f"{grew(neg, rows[neg])} of {n} at {neg:+g} deg)"
+    ends = list(rows[pos]) + list(rows[neg])
+    for side, name in ((1, "left"), (-1, "right")):
+        k = sum(1 for h in ends if h * side > 0)
+        z = [h for h in rows.get(0.0, [])]
+        kz = sum(1 for h in z if h * side > 0)
+        if k >= len(ends) - 1 and (not z or kz >= len(z) - 1):
+            return f"bias: the gait turns {name} ({k} of {len(ends)} at +-offsets" + \
+                   (f", {kz} of {len(z)} at 0)" if z else ")")
+    return "mixed"
+
+
 def record_angles(spec_path: str, angles_deg: list[float], n: int, slope: str = "terrain.climb"):
     from gaitjax.registry import REGISTRY, get_evaluator
     from gaitjax.rollout import rollout_keys
@@ -92,7 +141,11 @@ def record_angles(spec_path: str, angles_deg: list[float], n: int, slope: str = 
             fixed.setdefault(ax.param, ax.values[0])
     rows = []
     for a in angles_deg:
-        rows += [dict(fixed, **{slope: math.radians(a)})] * n
+        if isinstance(a, tuple):  # (theta, psi0) deg: the slope turned, (Y1)
+            ca, tb = slope_rotated(math.radians(a[0]), math.radians(a[1]))
+            rows += [dict(fixed, **{"terrain.climb": ca, "terrain.traverse": tb})] * n
+        else:
+            rows += [dict(fixed, **{slope: math.radians(a)})] * n
     out, tr = ev.record(ev.row_params(rows), rollout_keys(spec.seed, range(len(rows))))
     return spec, ev, out, tr
 
@@ -227,14 +280,16 @@ def turnback_mode(r: dict) -> str:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("what", choices=("climb", "traverse", "turnback"))
+    p.add_argument("what", choices=("climb", "traverse", "turnback", "offset"))
+    p.add_argument("--offsets", default="-10,-5,0,5,10", help="offset: the start heading off uphill (deg, + left)")
+    p.add_argument("--at", type=float, default=15.0, help="offset: when the heading is read (s)")
     p.add_argument("--spec", help="the gait's spec (default: sweeps/rhex_climb_limit_cpu.toml for "
                                   "climb, sweeps/rhex_slopes_traverse.toml for traverse)")
     p.add_argument("--angles", help="slopes (deg), comma-separated (default 12.5,20 / 0)")
     p.add_argument("--n", type=int, default=16, help="rollouts an angle")
     p.add_argument("--window", type=float, default=0.25, help="climb: s before the fall")
     a = p.parse_args(argv)
-    climb = a.what in ("climb", "turnback")
+    climb = a.what in ("climb", "turnback", "offset")
     spec_path = a.spec or ("sweeps/rhex_climb_limit_cpu.toml" if climb else "sweeps/rhex_slopes_traverse.toml")
     angles_text = a.angles or ("12.5,20" if climb else "0")
     try:
@@ -246,10 +301,21 @@ def main(argv=None) -> int:
             raise UserError("--angles needs one angle or more, --n and --window must be positive")
         if not os.path.isfile(spec_path):
             raise UserError(f"{spec_path}: no such file")
-        if len(angles) * a.n > 64:
-            raise UserError(f"{len(angles)} angles x {a.n} rollouts is over 64, the CPU batch limit")
-        spec, ev, out, tr = record_angles(spec_path, angles, a.n,
+        offsets = []
+        if a.what == "offset":
+            try:
+                offsets = [float(x) for x in a.offsets.split(",") if x.strip()]
+            except ValueError:
+                raise UserError(f"--offsets: expected numbers separated by commas, got {a.offsets!r}") from None
+            if len(angles) != 1 or not offsets or any(abs(o) >= 90 for o in offsets):
+                raise UserError("offset needs one angle and offsets within +-90 deg")
+        runs = [(angles[0], -o) for o in offsets] if offsets else angles  # uphill at -delta0
+        if len(runs) * a.n > 64:
+            raise UserError(f"{len(runs)} slopes x {a.n} rollouts is over 64, the CPU batch limit")
+        spec, ev, out, tr = record_angles(spec_path, runs, a.n,
                                           "terrain.climb" if climb else "terrain.traverse")
+        if offsets and not 0 < a.at <= float(ev.time[-1]):
+            raise UserError(f"--at must lie within the rollout (0, {float(ev.time[-1]):g}] s")
     except UserError as e:
         print(f"rhex_slope_record: error: {e}", file=sys.stderr)
         return 2
@@ -260,6 +326,24 @@ def main(argv=None) -> int:
                 print(f"  {j:2d}: Y {r['Y']:+.3f} m (positions {r['Y_pos']:+.3f}): heading part {r['turn']:+.3f}, "
                       f"sideways part {r['crab']:+.3f}; heading change {math.degrees(r['dpsi']):+.0f} deg; "
                       f"f_t {r['f_t']:.3f} m per 2 m")
+        return 0
+    if a.what == "offset":
+        t = ev.time
+        f = int(np.searchsorted(t, a.at))
+        f = min(f, len(t) - 1)
+        rows = {}
+        print(f"== {angles[0]:g} deg, heading off uphill (deg, + left) at {float(t[f]):.1f} s and at the end")
+        for k, o in enumerate(offsets):
+            hs = []
+            for j in range(a.n):
+                q = tr["qpos"][k * a.n + j]
+                d = np.degrees(signed_off_uphill(q, math.radians(-o)))
+                hs.append(float(d[f]))
+                up = float((q[-1, 0] - q[0, 0]) * math.cos(math.radians(o)) - (q[-1, 1] - q[0, 1]) * math.sin(math.radians(o)))
+                print(f"  start {o:+5.1f} deg, rollout {j}: {d[f]:+6.1f} deg at {float(t[f]):.1f} s, "
+                      f"{d[-1]:+6.1f} deg at the end; uphill progress {up:+.2f} m")
+            rows[o] = hs
+        print("verdict:", offset_verdict(rows, a.n))
         return 0
     if a.what == "turnback":
         t = ev.time

@@ -26,6 +26,10 @@
 # PHASE=sensitivity: each calibrated parameter of $CAL (a refined spec with the chosen values,
 #   e.g. one written by PHASE=study) at x0.8 and x1.2 on the refined study at 2 x 32 x 32 x 4,
 #   and the base at the same size; the table of each. Stops starting runs when $BUDGET s are spent.
+#   ONLY (names of benchmarks/minitaur_sensitivity.py's list, space-separated): those alone.
+# PHASE=place: the five broad maps of benchmarks/minitaur_broad_place.py (the 5 s and the 10 s
+#   calibration's kd, ki, tilt, and each switched alone) at 2 x $SIZE x $SIZE x 4, the table of
+#   each, then the rule's report (gaitjax/studies/MINITAUR.md, "What moves the broad minima").
 # env: OUT (results), SITE=/tmp/site, SIZE (sensitivity grid), CHUNK (rollouts per chunk, e.g. 32
 # on a CPU). Logs: $OUT/<phase>.log.
 set -u
@@ -176,11 +180,23 @@ if [ "$PHASE" = sensitivity ]; then
   CAL=${CAL:?CAL: a refined spec with the calibrated values}
   python3 benchmarks/minitaur_sensitivity.py "$CAL" --out "$W" --size "$SIZE" --replicates 4 > "$W/list.txt" || exit 2
   while read -r name spec; do
+    if [ -n "${ONLY:-}" ] && [[ " $ONLY " != *" $name "* ]]; then continue; fi
     if [ "$(left)" -lt 60 ]; then echo "== skipped $name: $(left) s left" | tee -a "$LOG"; continue; fi
     t $G sweep "$spec" -o "$W/$name.sens.h5" -q ${CHUNK:+--chunk $CHUNK}
     t $S table --refined "$W/$name.sens.h5" --json "$W/$name.json"
     pack
   done < "$W/list.txt"
   python3 benchmarks/minitaur_sensitivity.py "$CAL" --out "$W" --report | tee -a "$LOG"
+  pack
+fi
+if [ "$PHASE" = place ]; then
+  python3 benchmarks/minitaur_broad_place.py --out "$W/place" --size "$SIZE" --replicates 4 > "$W/place_list.txt" || exit 2
+  while read -r name spec; do
+    if [ "$(left)" -lt 60 ]; then echo "== skipped $name: $(left) s left" | tee -a "$LOG"; continue; fi
+    t $G sweep "$spec" -o "$OUT/place_$name.h5" -q ${CHUNK:+--chunk $CHUNK}
+    t $S table --refined "$OUT/place_$name.h5" --json "$W/place/$name.json"
+    pack
+  done < "$W/place_list.txt"
+  python3 benchmarks/minitaur_broad_place.py --out "$W/place" --size "$SIZE" --report | tee -a "$LOG"
   pack
 fi

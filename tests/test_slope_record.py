@@ -42,3 +42,38 @@ def test_turnback_classes_a_climb_by_its_heading_on_the_way_down(sr):
     assert sr.turnback_mode(side) == "sideways"
     up = sr.turnback(_frames([0.0, 1.0, 2.0, 1.5, 1.0, 0.5], [0.0] * 6), t)
     assert up["t_back"] is None and sr.turnback_mode(up) == "stays up"
+
+
+def test_a_turned_slope_tilts_gravity_toward_its_uphill_Y1(sr):
+    """(Y1) through the robot's own model parameters (climb applied, then traverse): the gravity
+    of the MJX model has the slope's angle and its uphill lies at psi0."""
+    from mujoco import mjx
+
+    from gaitjax.params import nest
+    from gaitjax.robots import get_robot
+    from gaitjax.rollout import apply_model_params
+
+    robot = get_robot("rhex")
+    base = mjx.put_model(robot.mj_model)
+    for theta, psi0 in ((15.0, 10.0), (15.0, -25.0), (20.0, 0.0)):
+        a, b = sr.slope_rotated(math.radians(theta), math.radians(psi0))
+        flat = {mp.spec.name: mp.spec.choices[mp.spec.default] if mp.spec.choices else mp.spec.default
+                for mp in robot.model_params}
+        flat.update({"terrain.climb": a, "terrain.traverse": b})
+        mx = apply_model_params(robot, base, nest(flat))
+        g = np.asarray(mx.opt.gravity, np.float64)
+        assert math.degrees(math.acos(-g[2] / np.linalg.norm(g))) == pytest.approx(theta, abs=1e-4)
+        assert math.degrees(math.atan2(-g[1], -g[0])) == pytest.approx(psi0, abs=1e-4)
+
+
+def test_the_offset_rule_tells_an_unstable_climb_from_a_bias(sr):
+    # a heading error that grows on its own side: unstable
+    rows = {-10.0: [-30.0, -25.0, -40.0, -5.0], 0.0: [3.0, -2.0, 8.0, -6.0], 10.0: [35.0, 22.0, 50.0, 21.0]}
+    assert sr.offset_verdict(rows, 4).startswith("unstable")
+    # every rollout ends left of uphill whatever its start: a bias to the left
+    rows = {-10.0: [12.0, 8.0, 20.0, -3.0], 0.0: [15.0, 9.0, 30.0, 4.0], 10.0: [40.0, 35.0, 28.0, 50.0]}
+    assert sr.offset_verdict(rows, 4) == "bias: the gait turns left (7 of 8 at +-offsets, 4 of 4 at 0)"
+    # a start that does not grow by more than 10 deg beyond itself is not growth
+    rows = {-10.0: [-15.0, -18.0, -12.0, -19.0], 10.0: [15.0, 18.0, 12.0, 19.0]}
+    assert sr.offset_verdict(rows, 4) == "mixed"
+    assert sr.offset_verdict({5.0: [1.0], 10.0: [2.0]}, 1) == "needs offsets of both signs"
