@@ -4,7 +4,7 @@ rules of gaitjax/studies/RHEX.md, "How the climb falls" and "Why the hand-made t
     python benchmarks/rhex_slope_record.py climb [--angles 12.5,20] [--n 16] [--spec sweeps/rhex_climb_limit_cpu.toml]
     python benchmarks/rhex_slope_record.py traverse [--angles 0] [--n 16] [--spec sweeps/rhex_slopes_traverse.toml]
     python benchmarks/rhex_slope_record.py turnback --angles 15 --n 4 --spec sweeps/rhex_overheat_climb_15deg.toml
-    python benchmarks/rhex_slope_record.py offset --angles 15 --offsets -10,-5,0,5,10 --n 4 --at 15 --spec sweeps/rhex_climb_yaw_cpu.toml
+    python benchmarks/rhex_slope_record.py offset --angles 15 --offsets=-10,-5,0,5,10 --n 4 --at 15 --spec sweeps/rhex_climb_yaw_cpu.toml
 
 The gait is the spec's ``[fixed]`` values (the first value of any other axis it sweeps: for the
 climb-limit spec the shipped friction 0.9 and kp 15), recorded at each angle (``terrain.climb``
