@@ -5,6 +5,7 @@ rules of gaitjax/studies/RHEX.md, "How the climb falls" and "Why the hand-made t
     python benchmarks/rhex_slope_record.py traverse [--angles 0] [--n 16] [--spec sweeps/rhex_slopes_traverse.toml]
     python benchmarks/rhex_slope_record.py turnback --angles 15 --n 4 --spec sweeps/rhex_overheat_climb_15deg.toml
     python benchmarks/rhex_slope_record.py offset --angles 15 --offsets=-10,-5,0,5,10 --n 4 --at 15 --spec sweeps/rhex_climb_yaw_cpu.toml
+    python benchmarks/rhex_slope_record.py moment --angles 15 --offsets=-10,-5,5,10 --n 4 --spec sweeps/rhex_climb_yaw_cpu.toml
 
 The gait is the spec's ``[fixed]`` values (the first value of any other axis it sweeps: for the
 climb-limit spec the shipped friction 0.9 and kp 15), recorded at each angle (``terrain.climb``
@@ -40,6 +41,19 @@ sin(theta) cos(psi0), sin b = sin(theta) sin(psi0) / cos a, the two applied in t
 rollouts have turned further the way they started, by more than 10 deg beyond their start; a
 **bias** when at least all but one of the rollouts at those two offsets, and all but one at offset
 0 (if run), end on the same side; else mixed.
+
+**moment** (the rule "Which contact forces turn the climb away from uphill?"): the offset
+recordings (``--offsets``, no 0: the sign of the heading's error must be defined), and over each
+rollout's window, from the settle until its heading is first ``--limit`` deg (45) off uphill, every
+``--every``-th tick (2) replayed in the C engine: the state it started from, its actuator inputs
+and the model it stepped (the row's model fields and those the robot's ``act`` sets per tick, as
+``benchmarks/rhex_energy_budget.py --dissipation`` replays them), then ``mj_forward``. Each floor
+contact's force on the robot gives its yaw moment about the centre of mass, (Y2), split by leg
+pair (front, middle, rear, the chassis apart) and into the part of the force's uphill and its
+across-slope component; each tick's moments are multiplied by the sign of the heading's error
+(positive: turning the robot further from uphill) and averaged. Printed per rollout: those
+moments (N m), the total, each pair's share of the normal load, where the uphill reaction acts
+along the heading from the COM (m, negative: behind it), and the rule's verdict.
 
 **turnback** (the rule "Why do the climbs turn back?"): per rollout the highest uphill progress
 and when, the first time after it that the progress is back below zero, and the chassis's
@@ -128,6 +142,139 @@ def offset_verdict(rows: dict, n: int) -> str:
     return "mixed"
 
 
+#: leg pairs by the first letter of a leg body's name; the chassis apart
+PAIRS = ("front", "middle", "rear", "chassis")
+
+
+def yaw_moment_parts(pos: np.ndarray, force: np.ndarray, com: np.ndarray, psi_up: float,
+                     groups: list[str]) -> dict:
+    """(Y2): the yaw moments (N m, about the axis through ``com`` along the floor's normal, world
+    z; positive counter-clockwise, i.e. turning left) of contact forces ``force`` (k, 3, world,
+    on the robot) at points ``pos`` (k, 3): M = [(p - c) x f]_z, each force split into its
+    component along uphill u = (cos psi_up, sin psi_up, 0) and along w = z x u (across the slope,
+    to the left of uphill). Normal (z) components exert no yaw moment. Returns
+    ``{(group, "up" | "across"): moment}`` summed over the contacts of each of ``groups``."""
+    u = np.array([math.cos(psi_up), math.sin(psi_up), 0.0])
+    w = np.array([-u[1], u[0], 0.0])
+    r = np.asarray(pos, float) - np.asarray(com, float)
+    f = np.asarray(force, float)
+    out = {}
+    for part, e in (("up", u), ("across", w)):
+        fe = (f @ e)[:, None] * e  # the component, as a vector
+        mz = r[:, 0] * fe[:, 1] - r[:, 1] * fe[:, 0]  # (Y2)
+        for g, m_ in zip(groups, mz):
+            out[(g, part)] = out.get((g, part), 0.0) + float(m_)
+    return out
+
+
+def uphill_reaction_sums(pos, force, com, psi_up: float, heading: float) -> tuple[float, float]:
+    """(sum F_u,i (p_i - c) . h, sum F_u,i): the contacts' uphill force components and their
+    first moment along the chassis's ``heading`` (rad) from the COM. Their ratio, over one tick or
+    summed over many, is where the uphill reaction acts along the heading (m, negative: behind the
+    COM)."""
+    u = np.array([math.cos(psi_up), math.sin(psi_up), 0.0])
+    h = np.array([math.cos(heading), math.sin(heading), 0.0])
+    fu = np.asarray(force, float) @ u
+    return float(np.sum(fu * ((np.asarray(pos, float) - np.asarray(com, float)) @ h))), float(np.sum(fu))
+
+
+def moment_verdict(rows: list[dict]) -> str:
+    """The rule on per-rollout window means (dicts of ``yaw_moment_parts`` keys and "total", each
+    multiplied by the sign of the heading's error): weathervane, or a description."""
+    n = len(rows)
+    need = math.ceil(13 * n / 16)
+    if n == 0:
+        return "no rollouts"
+    if sum(r["total"] > 0 for r in rows) * 2 < n:
+        return f"void: the total moment is not positive in most rollouts ({sum(r['total'] > 0 for r in rows)} of {n})"
+    pair = lambda r, g: r[(g, "up")] + r[(g, "across")]  # noqa: E731
+    a = sum(1 for r in rows if sum(r[(g, "up")] for g in PAIRS[:3]) > 0)
+    b = sum(1 for r in rows if pair(r, "rear") > 0 and pair(r, "rear") >= max(pair(r, g) for g in PAIRS[:3]))
+    if a >= need and b >= need:
+        return f"weathervane: the uphill components turn the robot away in {a} of {n}, the rear pair's moment " \
+               f"is positive and the largest in {b} of {n}"
+    top_pair = [max(PAIRS[:3], key=lambda g: pair(r, g)) for r in rows]
+    top_part = ["up" if sum(r[(g, "up")] for g in PAIRS[:3]) >= sum(r[(g, "across")] for g in PAIRS[:3])
+                else "across" for r in rows]
+    tp = max(PAIRS[:3], key=top_pair.count)
+    tc = max(("up", "across"), key=top_part.count)
+    return f"not a weathervane by the rule ((a) {a} of {n}, (b) {b} of {n}); described: the {tp} pair's moment " \
+           f"is the largest in {top_pair.count(tp)} of {n}, the {tc} components' the larger in {top_part.count(tc)} of {n}"
+
+
+def contact_moments(ev, flat_row: dict, qpos, qvel, ctrl, psi_up: float, limit_deg: float = 45.0,
+                    every: int = 2) -> dict:
+    """One recorded rollout's window means of the (Y2) moments, each tick's multiplied by the
+    sign of its heading's error (see the module's **moment**), with ``total``, ``load`` (each
+    pair's share of the normal force), ``centre`` (:func:`uphill_reaction_sums`' ratio over the
+    window's sums), ``ticks``
+    and ``t_end`` (s, the window's end), and ``weight_check`` (mean normal force over m g cos)."""
+    import mujoco
+
+    from benchmarks.rhex_energy_budget import row_model, tick_fields
+
+    mx, params, m = row_model(ev, flat_row)
+    d = mujoco.MjData(m)
+    n0 = max(ev.n_settle, 1)
+    err = signed_off_uphill(qpos, psi_up)
+    over = np.flatnonzero(np.abs(err[n0:]) > math.radians(limit_deg))
+    n1 = n0 + (int(over[0]) if over.size else len(err) - n0)
+    ticks = np.arange(n0, n1, every)
+    if ticks.size == 0:
+        return {"ticks": 0}
+    tf = tick_fields(ev, mx, params, qpos[ticks - 1], qvel[ticks - 1], ctrl[ticks])
+    floor = {i for i in range(m.ngeom) if m.geom_bodyid[i] == 0}
+    group = {}
+    for g in range(m.ngeom):
+        name = m.body(int(m.geom_bodyid[g])).name
+        group[g] = {"F": "front", "M": "middle", "R": "rear"}.get(name[:1], "chassis") if name != "world" else None
+    mass = float(np.sum(m.body_mass))
+    acc = {(g, p): 0.0 for g in PAIRS for p in ("up", "across")}
+    load = dict.fromkeys(PAIRS, 0.0)
+    centre, nc, fz_sum = 0.0, 0.0, 0.0
+    f6 = np.zeros(6)
+    for j, f in enumerate(ticks):
+        for name in tf:
+            getattr(m, name)[...] = tf[name][j]
+        d.qpos[:], d.qvel[:], d.ctrl[:] = qpos[f - 1], qvel[f - 1], ctrl[f]
+        mujoco.mj_forward(m, d)
+        pos, frc, grp = [], [], []
+        for i in range(d.ncon):
+            c = d.contact[i]
+            if c.efc_address < 0 or not (c.geom1 in floor or c.geom2 in floor):
+                continue
+            mujoco.mj_contactForce(m, d, i, f6)
+            fw = c.frame.reshape(3, 3).T @ f6[:3]  # world: on geom2, from geom1
+            robot_geom = c.geom2 if c.geom1 in floor else c.geom1
+            fw = fw if c.geom1 in floor else -fw  # the force on the robot
+            pos.append(np.array(c.pos))
+            frc.append(fw)
+            grp.append(group[int(robot_geom)])
+        if not pos:
+            continue
+        pos, frc = np.array(pos), np.array(frc)
+        com = np.array(d.subtree_com[1])
+        sgn = math.copysign(1.0, float(err[f - 1]))
+        for k, v in yaw_moment_parts(pos, frc, com, psi_up, grp).items():
+            acc[k] += sgn * v
+        for g, fz in zip(grp, frc[:, 2]):
+            load[g] += float(fz)
+        fz_sum += float(np.sum(frc[:, 2]))
+        m1, m0 = uphill_reaction_sums(pos, frc, com, psi_up, heading(d.qpos[3:7]))
+        centre += m1
+        nc += m0
+    k = len(ticks)
+    res = {key: v / k for key, v in acc.items()}
+    res["total"] = sum(res[(g, p)] for g in PAIRS for p in ("up", "across"))
+    res["load"] = {g: (load[g] / fz_sum if fz_sum else math.nan) for g in PAIRS}
+    res["centre"] = centre / nc if nc else math.nan  # over the window's sums, not a mean of ratios
+    res["ticks"] = k
+    res["t_end"] = float(ev.time[n1 - 1])
+    g_n = abs(float(m.opt.gravity[2]))  # the row's tilted gravity's normal part, g cos(theta)
+    res["weight_check"] = (fz_sum / k) / (mass * g_n) if g_n else math.nan
+    return res
+
+
 def record_angles(spec_path: str, angles_deg: list[float], n: int, slope: str = "terrain.climb"):
     from gaitjax.registry import REGISTRY, get_evaluator
     from gaitjax.rollout import rollout_keys
@@ -147,6 +294,7 @@ def record_angles(spec_path: str, angles_deg: list[float], n: int, slope: str = 
         else:
             rows += [dict(fixed, **{slope: math.radians(a)})] * n
     out, tr = ev.record(ev.row_params(rows), rollout_keys(spec.seed, range(len(rows))))
+    tr["rows"] = rows  # each rollout's parameters (the moment replay's model)
     return spec, ev, out, tr
 
 
@@ -280,7 +428,7 @@ def turnback_mode(r: dict) -> str:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("what", choices=("climb", "traverse", "turnback", "offset"))
+    p.add_argument("what", choices=("climb", "traverse", "turnback", "offset", "moment"))
     p.add_argument("--offsets", default="-10,-5,0,5,10", help="offset: the start heading off uphill (deg, + left)")
     p.add_argument("--at", type=float, default=15.0, help="offset: when the heading is read (s)")
     p.add_argument("--spec", help="the gait's spec (default: sweeps/rhex_climb_limit_cpu.toml for "
@@ -288,8 +436,10 @@ def main(argv=None) -> int:
     p.add_argument("--angles", help="slopes (deg), comma-separated (default 12.5,20 / 0)")
     p.add_argument("--n", type=int, default=16, help="rollouts an angle")
     p.add_argument("--window", type=float, default=0.25, help="climb: s before the fall")
+    p.add_argument("--limit", type=float, default=45.0, help="moment: the window ends at this heading error (deg)")
+    p.add_argument("--every", type=int, default=2, help="moment: replay every n-th tick")
     a = p.parse_args(argv)
-    climb = a.what in ("climb", "turnback", "offset")
+    climb = a.what in ("climb", "turnback", "offset", "moment")
     spec_path = a.spec or ("sweeps/rhex_climb_limit_cpu.toml" if climb else "sweeps/rhex_slopes_traverse.toml")
     angles_text = a.angles or ("12.5,20" if climb else "0")
     try:
@@ -302,13 +452,15 @@ def main(argv=None) -> int:
         if not os.path.isfile(spec_path):
             raise UserError(f"{spec_path}: no such file")
         offsets = []
-        if a.what == "offset":
+        if a.what in ("offset", "moment"):
             try:
                 offsets = [float(x) for x in a.offsets.split(",") if x.strip()]
             except ValueError:
                 raise UserError(f"--offsets: expected numbers separated by commas, got {a.offsets!r}") from None
             if len(angles) != 1 or not offsets or any(abs(o) >= 90 for o in offsets):
                 raise UserError("offset needs one angle and offsets within +-90 deg")
+            if a.what == "moment" and (0.0 in offsets or a.every < 1 or not 0 < a.limit < 180):
+                raise UserError("moment needs offsets other than 0, --every of 1 or more and --limit within (0, 180) deg")
         runs = [(angles[0], -o) for o in offsets] if offsets else angles  # uphill at -delta0
         if len(runs) * a.n > 64:
             raise UserError(f"{len(runs)} slopes x {a.n} rollouts is over 64, the CPU batch limit")
@@ -344,6 +496,30 @@ def main(argv=None) -> int:
                       f"{d[-1]:+6.1f} deg at the end; uphill progress {up:+.2f} m")
             rows[o] = hs
         print("verdict:", offset_verdict(rows, a.n))
+        return 0
+    if a.what == "moment":
+        rows = []
+        print(f"== {angles[0]:g} deg: yaw moments about the COM (N m) of the floor contacts' tangential forces, "
+              f"times the sign of the heading's error (+: turning further from uphill), mean over the window")
+        for k, o in enumerate(offsets):
+            for j in range(a.n):
+                i = k * a.n + j
+                r = contact_moments(ev, tr["rows"][i], tr["qpos"][i], tr["qvel"][i], tr["ctrl"][i],
+                                    math.radians(-o), a.limit, a.every)
+                if not r.get("ticks"):
+                    print(f"  start {o:+5.1f} deg, rollout {j}: no window")
+                    continue
+                rows.append(r)
+                pr = lambda g: r[(g, "up")] + r[(g, "across")]  # noqa: E731
+                up = sum(r[(g, "up")] for g in PAIRS)
+                ac = sum(r[(g, "across")] for g in PAIRS)
+                print(f"  start {o:+5.1f} deg, rollout {j}: window to {r['t_end']:.1f} s ({r['ticks']} ticks); "
+                      f"total {r['total']:+.3f}; uphill parts {up:+.3f}, across {ac:+.3f}; front {pr('front'):+.3f}, "
+                      f"middle {pr('middle'):+.3f}, rear {pr('rear'):+.3f}, chassis {pr('chassis'):+.3f}; "
+                      f"normal load front/middle/rear {r['load']['front']:.2f}/{r['load']['middle']:.2f}/"
+                      f"{r['load']['rear']:.2f}; uphill reaction at {1000 * r['centre']:+.0f} mm along the heading; "
+                      f"normal force / (m g cos) {r['weight_check']:.2f}")
+        print("verdict:", moment_verdict(rows))
         return 0
     if a.what == "turnback":
         t = ev.time

@@ -77,3 +77,47 @@ def test_the_offset_rule_tells_an_unstable_climb_from_a_bias(sr):
     rows = {-10.0: [-15.0, -18.0, -12.0, -19.0], 10.0: [15.0, 18.0, 12.0, 19.0]}
     assert sr.offset_verdict(rows, 4) == "mixed"
     assert sr.offset_verdict({5.0: [1.0], 10.0: [2.0]}, 1) == "needs offsets of both signs"
+
+
+def test_yaw_moment_of_an_uphill_push_behind_the_com_turns_the_error_further_Y2(sr):
+    # heading 10 deg left of uphill (+x); a rear foot 0.2 m behind the COM along the heading
+    # pushed uphill by 10 N and across the slope by 3 N: M = r x f about z, by hand
+    h = math.radians(10.0)
+    r = np.array([-0.2 * math.cos(h), -0.2 * math.sin(h), -0.1])
+    com = np.array([1.0, 2.0, 0.3])
+    f = np.array([10.0, 3.0, 40.0])
+    m = sr.yaw_moment_parts((com + r)[None], f[None], com, 0.0, ["rear"])
+    assert m[("rear", "up")] == pytest.approx(r[0] * 0.0 - r[1] * 10.0)  # = 0.2 sin(10 deg) 10 > 0: further left
+    assert m[("rear", "up")] > 0
+    assert m[("rear", "across")] == pytest.approx(r[0] * 3.0)
+    # the same push on a front foot ahead of the COM turns the robot back toward uphill
+    m = sr.yaw_moment_parts((com - r)[None], f[None], com, 0.0, ["front"])
+    assert m[("front", "up")] < 0
+    # the split is exact: the parts sum to the whole tangential moment, for any uphill direction
+    rng = np.random.default_rng(0)
+    pos, frc = rng.normal(size=(5, 3)), rng.normal(size=(5, 3))
+    parts = sr.yaw_moment_parts(pos, frc, np.zeros(3), 0.7, ["front", "rear", "rear", "middle", "front"])
+    whole = float(np.sum(pos[:, 0] * frc[:, 1] - pos[:, 1] * frc[:, 0]))
+    assert sum(parts.values()) == pytest.approx(whole)
+    # where the uphill reaction acts: behind the COM by 0.2 m
+    m1, m0 = sr.uphill_reaction_sums((com + r)[None], f[None], com, 0.0, h)
+    assert m1 / m0 == pytest.approx(-0.2)
+
+
+def test_the_moment_rule_names_a_weathervane_only_when_the_rear_turns_it(sr):
+    def row(front, middle, rear, up_share=0.8):
+        r = {}
+        for g, v in (("front", front), ("middle", middle), ("rear", rear), ("chassis", 0.0)):
+            r[(g, "up")], r[(g, "across")] = up_share * v, (1 - up_share) * v
+        r["total"] = front + middle + rear
+        return r
+
+    rows = [row(-0.1, -0.1, 0.3)] * 16
+    assert sr.moment_verdict(rows).startswith("weathervane")
+    # the front pair turns it: not a weathervane, and the front named
+    rows = [row(0.4, -0.1, 0.1)] * 16
+    v = sr.moment_verdict(rows)
+    assert v.startswith("not a weathervane") and "the front pair" in v
+    # a total that is not positive voids the probe
+    rows = [row(-0.3, -0.1, 0.2)] * 16
+    assert sr.moment_verdict(rows).startswith("void")
