@@ -6,6 +6,7 @@ rules of gaitjax/studies/RHEX.md, "How the climb falls" and "Why the hand-made t
     python benchmarks/rhex_slope_record.py turnback --angles 15 --n 4 --spec sweeps/rhex_overheat_climb_15deg.toml
     python benchmarks/rhex_slope_record.py offset --angles 15 --offsets=-10,-5,0,5,10 --n 4 --at 15 --spec sweeps/rhex_climb_yaw_cpu.toml
     python benchmarks/rhex_slope_record.py moment --angles 15 --offsets=-10,-5,5,10 --n 4 --spec sweeps/rhex_climb_yaw_cpu.toml
+    python benchmarks/rhex_slope_record.py roll --angles 0 --n 16 --window 0.5 --spec sweeps/rhex_fast_fall_cpu.toml
 
 The gait is the spec's ``[fixed]`` values (the first value of any other axis it sweeps: for the
 climb-limit spec the shipped friction 0.9 and kp 15), recorded at each angle (``terrain.climb``
@@ -54,6 +55,13 @@ across-slope component; each tick's moments are multiplied by the sign of the he
 (positive: turning the robot further from uphill) and averaged. Printed per rollout: those
 moments (N m), the total, each pair's share of the normal load, where the uphill reaction acts
 along the heading from the COM (m, negative: behind it), and the rule's verdict.
+
+**roll** (the rule "Which contact forces roll the fast run over?"): for each rollout that falls,
+every ``--every``-th tick of the ``--window`` s before its fall replayed as for **moment**; each
+floor contact's roll moment about the horizontal heading axis through the COM, (Y3), split into
+its normal and lateral parts and by side (left legs, right legs, chassis), multiplied by the sign
+of the roll at the fall (positive: toward the fall) and averaged. Printed per fall: those moments
+and the total, and the rule's verdict.
 
 **turnback** (the rule "Why do the climbs turn back?"): per rollout the highest uphill progress
 and when, the first time after it that the progress is back below zero, and the chassis's
@@ -202,43 +210,33 @@ def moment_verdict(rows: list[dict]) -> str:
            f"is the largest in {top_pair.count(tp)} of {n}, the {tc} components' the larger in {top_part.count(tc)} of {n}"
 
 
-def contact_moments(ev, flat_row: dict, qpos, qvel, ctrl, psi_up: float, limit_deg: float = 45.0,
-                    every: int = 2) -> dict:
-    """One recorded rollout's window means of the (Y2) moments, each tick's multiplied by the
-    sign of its heading's error (see the module's **moment**), with ``total``, ``load`` (each
-    pair's share of the normal force), ``centre`` (:func:`uphill_reaction_sums`' ratio over the
-    window's sums), ``ticks``
-    and ``t_end`` (s, the window's end), and ``weight_check`` (mean normal force over m g cos)."""
+def replayed_contacts(ev, flat_row: dict, qpos, qvel, ctrl, ticks):
+    """Per tick ``f`` of ``ticks`` (each >= 1) of one recorded rollout, replayed in the C engine:
+    the state it started from (frame f - 1), its actuator inputs (``ctrl[f]``) and the model it
+    stepped (the row's model fields and those the robot's ``act`` set for it, as
+    ``benchmarks/rhex_energy_budget.py --dissipation`` replays a tick), then ``mj_forward``.
+    Yields ``(f, pos (k, 3), force (k, 3), bodies (k names), com (3,), quat (4,))``: each floor
+    contact's point, its force on the robot (world frame) and the robot body it touches, the
+    centre of mass and the chassis's orientation; ticks with no floor contact are skipped."""
     import mujoco
 
     from benchmarks.rhex_energy_budget import row_model, tick_fields
 
+    ticks = np.asarray(ticks)
+    if ticks.size == 0:
+        return
     mx, params, m = row_model(ev, flat_row)
     d = mujoco.MjData(m)
-    n0 = max(ev.n_settle, 1)
-    err = signed_off_uphill(qpos, psi_up)
-    over = np.flatnonzero(np.abs(err[n0:]) > math.radians(limit_deg))
-    n1 = n0 + (int(over[0]) if over.size else len(err) - n0)
-    ticks = np.arange(n0, n1, every)
-    if ticks.size == 0:
-        return {"ticks": 0}
     tf = tick_fields(ev, mx, params, qpos[ticks - 1], qvel[ticks - 1], ctrl[ticks])
     floor = {i for i in range(m.ngeom) if m.geom_bodyid[i] == 0}
-    group = {}
-    for g in range(m.ngeom):
-        name = m.body(int(m.geom_bodyid[g])).name
-        group[g] = {"F": "front", "M": "middle", "R": "rear"}.get(name[:1], "chassis") if name != "world" else None
-    mass = float(np.sum(m.body_mass))
-    acc = {(g, p): 0.0 for g in PAIRS for p in ("up", "across")}
-    load = dict.fromkeys(PAIRS, 0.0)
-    centre, nc, fz_sum = 0.0, 0.0, 0.0
+    body = {g: m.body(int(m.geom_bodyid[g])).name for g in range(m.ngeom)}
     f6 = np.zeros(6)
     for j, f in enumerate(ticks):
         for name in tf:
             getattr(m, name)[...] = tf[name][j]
         d.qpos[:], d.qvel[:], d.ctrl[:] = qpos[f - 1], qvel[f - 1], ctrl[f]
         mujoco.mj_forward(m, d)
-        pos, frc, grp = [], [], []
+        pos, frc, names = [], [], []
         for i in range(d.ncon):
             c = d.contact[i]
             if c.efc_address < 0 or not (c.geom1 in floor or c.geom2 in floor):
@@ -246,21 +244,50 @@ def contact_moments(ev, flat_row: dict, qpos, qvel, ctrl, psi_up: float, limit_d
             mujoco.mj_contactForce(m, d, i, f6)
             fw = c.frame.reshape(3, 3).T @ f6[:3]  # world: on geom2, from geom1
             robot_geom = c.geom2 if c.geom1 in floor else c.geom1
-            fw = fw if c.geom1 in floor else -fw  # the force on the robot
             pos.append(np.array(c.pos))
-            frc.append(fw)
-            grp.append(group[int(robot_geom)])
-        if not pos:
-            continue
-        pos, frc = np.array(pos), np.array(frc)
-        com = np.array(d.subtree_com[1])
+            frc.append(fw if c.geom1 in floor else -fw)  # the force on the robot
+            names.append(body[int(robot_geom)])
+        if pos:
+            yield int(f), np.array(pos), np.array(frc), names, np.array(d.subtree_com[1]), np.array(d.qpos[3:7])
+
+
+def pair_of(body: str) -> str:
+    """A RHex body's leg pair by its name's first letter (FL_leg: front), else the chassis."""
+    return {"F": "front", "M": "middle", "R": "rear"}.get(body[:1], "chassis") if body[1:2] in ("L", "R") else "chassis"
+
+
+def side_of(body: str) -> str:
+    """A RHex body's side by its name's second letter (ML_arc: left), else the chassis."""
+    return {"L": "left", "R": "right"}.get(body[1:2], "chassis") if body[:1] in ("F", "M", "R") and body[2:3] == "_" \
+        else "chassis"
+
+
+def contact_moments(ev, flat_row: dict, qpos, qvel, ctrl, psi_up: float, limit_deg: float = 45.0,
+                    every: int = 2) -> dict:
+    """One recorded rollout's window means of the (Y2) moments, each tick's multiplied by the
+    sign of its heading's error (see the module's **moment**), with ``total``, ``load`` (each
+    pair's share of the normal force), ``centre`` (:func:`uphill_reaction_sums`' ratio over the
+    window's sums), ``ticks``, ``t_end`` (s, the window's end) and ``weight_check`` (the mean
+    normal force over m g cos(theta))."""
+    n0 = max(ev.n_settle, 1)
+    err = signed_off_uphill(qpos, psi_up)
+    over = np.flatnonzero(np.abs(err[n0:]) > math.radians(limit_deg))
+    n1 = n0 + (int(over[0]) if over.size else len(err) - n0)
+    ticks = np.arange(n0, n1, every)
+    if ticks.size == 0:
+        return {"ticks": 0}
+    acc = {(g, p): 0.0 for g in PAIRS for p in ("up", "across")}
+    load = dict.fromkeys(PAIRS, 0.0)
+    centre, nc, fz_sum = 0.0, 0.0, 0.0
+    for f, pos, frc, names, com, quat in replayed_contacts(ev, flat_row, qpos, qvel, ctrl, ticks):
+        grp = [pair_of(b) for b in names]
         sgn = math.copysign(1.0, float(err[f - 1]))
         for k, v in yaw_moment_parts(pos, frc, com, psi_up, grp).items():
             acc[k] += sgn * v
         for g, fz in zip(grp, frc[:, 2]):
             load[g] += float(fz)
         fz_sum += float(np.sum(frc[:, 2]))
-        m1, m0 = uphill_reaction_sums(pos, frc, com, psi_up, heading(d.qpos[3:7]))
+        m1, m0 = uphill_reaction_sums(pos, frc, com, psi_up, heading(quat))
         centre += m1
         nc += m0
     k = len(ticks)
@@ -270,8 +297,76 @@ def contact_moments(ev, flat_row: dict, qpos, qvel, ctrl, psi_up: float, limit_d
     res["centre"] = centre / nc if nc else math.nan  # over the window's sums, not a mean of ratios
     res["ticks"] = k
     res["t_end"] = float(ev.time[n1 - 1])
-    g_n = abs(float(m.opt.gravity[2]))  # the row's tilted gravity's normal part, g cos(theta)
-    res["weight_check"] = (fz_sum / k) / (mass * g_n) if g_n else math.nan
+    from benchmarks.rhex_energy_budget import row_model
+
+    _, _, mrow = row_model(ev, flat_row)  # the row's model: its mass and its tilted gravity
+    g_n = abs(float(mrow.opt.gravity[2]))  # the gravity's normal part, g cos(theta)
+    res["weight_check"] = (fz_sum / k) / (float(np.sum(mrow.body_mass)) * g_n) if g_n else math.nan
+    return res
+
+
+def roll_moment_parts(pos: np.ndarray, force: np.ndarray, com: np.ndarray, heading_rad: float,
+                      groups: list[str]) -> dict:
+    """(Y3): the roll moments (N m) about the horizontal axis h = (cos psi, sin psi, 0) through
+    ``com`` (positive about +h: the left side up) of contact forces ``force`` (k, 3, world, on the
+    robot) at ``pos`` (k, 3), the floor level: M = [(p - c) x f] . h, of each force's normal part
+    f_z e_z and its lateral part (f . l) l, l = e_z x h; its forward part has no moment about h.
+    Returns ``{(group, "normal" | "lateral"): moment}`` summed over each of ``groups``."""
+    h = np.array([math.cos(heading_rad), math.sin(heading_rad), 0.0])
+    lat = np.array([-h[1], h[0], 0.0])
+    r = np.asarray(pos, float) - np.asarray(com, float)
+    f = np.asarray(force, float)
+    out = {}
+    for part, e in (("normal", np.array([0.0, 0.0, 1.0])), ("lateral", lat)):
+        fe = (f @ e)[:, None] * e
+        mh = np.cross(r, fe) @ h  # (Y3)
+        for g, m_ in zip(groups, mh):
+            out[(g, part)] = out.get((g, part), 0.0) + float(m_)
+    return out
+
+
+SIDES = ("left", "right", "chassis")
+
+
+def roll_verdict(rows: list[dict]) -> str:
+    """The rule on per-fall window means (``roll_moment_parts`` keys by side and "total", each
+    multiplied by the sign of the roll at the fall): landing, lateral, or the two reported."""
+    n = len(rows)
+    if n == 0:
+        return "no falls"
+    if sum(r["total"] > 0 for r in rows) * 2 <= n:
+        return f"void: the total moment is not positive in most falls ({sum(r['total'] > 0 for r in rows)} of {n})"
+    need = math.ceil(0.8 * n)
+    part = lambda r, p: sum(r[(g, p)] for g in SIDES)  # noqa: E731
+    nrm = sum(1 for r in rows if part(r, "normal") > 0 and part(r, "normal") > part(r, "lateral"))
+    lat = sum(1 for r in rows if part(r, "lateral") > 0 and part(r, "lateral") > part(r, "normal"))
+    if nrm >= need:
+        return f"landing: the legs' normal forces roll it toward the fall, and more than the lateral, in {nrm} of {n}"
+    if lat >= need:
+        return f"lateral: the feet's sideways forces roll it toward the fall, and more than the normal, in {lat} of {n}"
+    return f"neither by the rule: the normal parts lead in {nrm} of {n}, the lateral in {lat} of {n}"
+
+
+def roll_moments(ev, flat_row: dict, qpos, qvel, ctrl, t_fall: float, window: float = 0.5,
+                 every: int = 2) -> dict:
+    """One falling rollout's (Y3) moments over the ``window`` s before its fall (``t_fall``), by
+    side and part, each tick's multiplied by the sign of the roll at the fall, averaged; with
+    ``total``, ``roll_fall`` (deg) and ``ticks``."""
+    t = ev.time
+    sel = np.flatnonzero((t > t_fall - window - 1e-9) & (t <= t_fall + 1e-9))
+    sel = sel[sel >= 1][::every]
+    f_fall = int(sel[-1]) if sel.size else 0
+    _, roll = chassis_pitch_roll(qpos[f_fall][3:7])
+    sgn = math.copysign(1.0, roll)
+    acc = {(g, p): 0.0 for g in SIDES for p in ("normal", "lateral")}
+    for f, pos, frc, names, com, quat in replayed_contacts(ev, flat_row, qpos, qvel, ctrl, sel):
+        for k, v in roll_moment_parts(pos, frc, com, heading(quat), [side_of(b) for b in names]).items():
+            acc[k] += sgn * v
+    k = max(len(sel), 1)
+    res = {key: v / k for key, v in acc.items()}
+    res["total"] = sum(res.values())
+    res["roll_fall"] = math.degrees(roll)
+    res["ticks"] = int(len(sel))
     return res
 
 
@@ -428,18 +523,18 @@ def turnback_mode(r: dict) -> str:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("what", choices=("climb", "traverse", "turnback", "offset", "moment"))
+    p.add_argument("what", choices=("climb", "traverse", "turnback", "offset", "moment", "roll"))
     p.add_argument("--offsets", default="-10,-5,0,5,10", help="offset: the start heading off uphill (deg, + left)")
     p.add_argument("--at", type=float, default=15.0, help="offset: when the heading is read (s)")
     p.add_argument("--spec", help="the gait's spec (default: sweeps/rhex_climb_limit_cpu.toml for "
                                   "climb, sweeps/rhex_slopes_traverse.toml for traverse)")
     p.add_argument("--angles", help="slopes (deg), comma-separated (default 12.5,20 / 0)")
     p.add_argument("--n", type=int, default=16, help="rollouts an angle")
-    p.add_argument("--window", type=float, default=0.25, help="climb: s before the fall")
+    p.add_argument("--window", type=float, default=0.25, help="climb, roll: s before the fall")
     p.add_argument("--limit", type=float, default=45.0, help="moment: the window ends at this heading error (deg)")
     p.add_argument("--every", type=int, default=2, help="moment: replay every n-th tick")
     a = p.parse_args(argv)
-    climb = a.what in ("climb", "turnback", "offset", "moment")
+    climb = a.what in ("climb", "turnback", "offset", "moment", "roll")
     spec_path = a.spec or ("sweeps/rhex_climb_limit_cpu.toml" if climb else "sweeps/rhex_slopes_traverse.toml")
     angles_text = a.angles or ("12.5,20" if climb else "0")
     try:
@@ -520,6 +615,27 @@ def main(argv=None) -> int:
                       f"{r['load']['rear']:.2f}; uphill reaction at {1000 * r['centre']:+.0f} mm along the heading; "
                       f"normal force / (m g cos) {r['weight_check']:.2f}")
         print("verdict:", moment_verdict(rows))
+        return 0
+    if a.what == "roll":
+        for k, ang in enumerate(angles):
+            rows = []
+            print(f"\n== {ang:g} deg: roll moments about the heading axis through the COM (N m) of the floor "
+                  f"contacts, times the sign of the roll at the fall (+: toward the fall), mean over the "
+                  f"{a.window:g} s before it")
+            for j in range(a.n):
+                i = k * a.n + j
+                if not bool(out["fell"][i]):
+                    continue
+                r = roll_moments(ev, tr["rows"][i], tr["qpos"][i], tr["qvel"][i], tr["ctrl"][i],
+                                 float(out["time_upright"][i]), a.window, a.every)
+                rows.append(r)
+                part = lambda p: sum(r[(g, p)] for g in SIDES)  # noqa: E731
+                sd = lambda g: r[(g, "normal")] + r[(g, "lateral")]  # noqa: E731
+                print(f"  {j:2d}: fell at {float(out['time_upright'][i]):.2f} s, roll {r['roll_fall']:+.0f} deg; "
+                      f"total {r['total']:+.3f}; normal {part('normal'):+.3f}, lateral {part('lateral'):+.3f}; "
+                      f"left legs {sd('left'):+.3f} (normal {r[('left', 'normal')]:+.3f}), right legs "
+                      f"{sd('right'):+.3f} (normal {r[('right', 'normal')]:+.3f}), chassis {sd('chassis'):+.3f}")
+            print("verdict:", roll_verdict(rows))
         return 0
     if a.what == "turnback":
         t = ev.time

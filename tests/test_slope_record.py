@@ -121,3 +121,35 @@ def test_the_moment_rule_names_a_weathervane_only_when_the_rear_turns_it(sr):
     # a total that is not positive voids the probe
     rows = [row(-0.3, -0.1, 0.2)] * 16
     assert sr.moment_verdict(rows).startswith("void")
+
+
+def test_roll_moment_of_a_push_up_under_the_left_side_rolls_it_left_side_up_Y3(sr):
+    # heading 30 deg; a left foot 0.1 m to the left of the COM and 0.08 m below it, pushed up by
+    # 20 N and sideways (to the right) by 5 N; moments about h through the COM, by hand
+    psi = math.radians(30.0)
+    h = np.array([math.cos(psi), math.sin(psi), 0.0])
+    lat = np.array([-h[1], h[0], 0.0])
+    com = np.array([0.5, -0.2, 0.1])
+    r = 0.1 * lat + np.array([0.0, 0.0, -0.08]) + 0.05 * h  # the forward offset has no roll arm
+    f = np.array([0.0, 0.0, 20.0]) - 5.0 * lat + 7.0 * h  # and neither has the forward force
+    m = sr.roll_moment_parts((com + r)[None], f[None], com, psi, ["left"])
+    assert m[("left", "normal")] == pytest.approx(0.1 * 20.0)  # left side up: positive
+    assert m[("left", "lateral")] == pytest.approx(-0.08 * 5.0)  # a push to the right below the COM: right side up
+    # the parts add up to the whole moment about h, for any forces
+    rng = np.random.default_rng(1)
+    pos, frc = rng.normal(size=(4, 3)), rng.normal(size=(4, 3))
+    parts = sr.roll_moment_parts(pos, frc, np.zeros(3), psi, ["left", "right", "left", "chassis"])
+    assert sum(parts.values()) == pytest.approx(float(np.sum(np.cross(pos, frc) @ h)))
+
+
+def test_the_roll_rule_names_landing_lateral_or_neither(sr):
+    def row(normal, lateral):
+        r = {(g, p): 0.0 for g in sr.SIDES for p in ("normal", "lateral")}
+        r[("left", "normal")], r[("right", "lateral")] = normal, lateral
+        r["total"] = normal + lateral
+        return r
+
+    assert sr.roll_verdict([row(1.0, 0.2)] * 9 + [row(0.1, 0.5)]).startswith("landing")
+    assert sr.roll_verdict([row(-0.2, 1.0)] * 10).startswith("lateral")
+    assert sr.roll_verdict([row(1.0, 0.2)] * 5 + [row(0.1, 0.5)] * 5).startswith("neither")
+    assert sr.roll_verdict([row(-1.0, 0.2)] * 10).startswith("void")
