@@ -629,12 +629,12 @@ def main(argv=None) -> int:
                 r = roll_moments(ev, tr["rows"][i], tr["qpos"][i], tr["qvel"][i], tr["ctrl"][i],
                                  float(out["time_upright"][i]), a.window, a.every)
                 rows.append(r)
-                part = lambda p: sum(r[(g, p)] for g in SIDES)  # noqa: E731
-                sd = lambda g: r[(g, "normal")] + r[(g, "lateral")]  # noqa: E731
-                print(f"  {j:2d}: fell at {float(out['time_upright'][i]):.2f} s, roll {r['roll_fall']:+.0f} deg; "
-                      f"total {r['total']:+.3f}; normal {part('normal'):+.3f}, lateral {part('lateral'):+.3f}; "
-                      f"left legs {sd('left'):+.3f} (normal {r[('left', 'normal')]:+.3f}), right legs "
-                      f"{sd('right'):+.3f} (normal {r[('right', 'normal')]:+.3f}), chassis {sd('chassis'):+.3f}")
+                items = [f"fell at {float(out['time_upright'][i]):.2f} s, roll {r['roll_fall']:+.0f} deg",
+                         f"total {r['total']:+.3f}"]
+                items.append(", ".join(f"{p} {sum(r[(g, p)] for g in SIDES):+.3f}" for p in ("normal", "lateral")))
+                items.append(", ".join(f"{g} {r[(g, 'normal')] + r[(g, 'lateral')]:+.3f} (normal {r[(g, 'normal')]:+.3f})"
+                                       for g in SIDES))
+                print(f"  {j:2d}: " + "; ".join(items))
             print("verdict:", roll_verdict(rows))
         return 0
     if a.what == "turnback":
