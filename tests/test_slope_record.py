@@ -153,3 +153,8 @@ def test_the_roll_rule_names_landing_lateral_or_neither(sr):
     assert sr.roll_verdict([row(-0.2, 1.0)] * 10).startswith("lateral")
     assert sr.roll_verdict([row(1.0, 0.2)] * 5 + [row(0.1, 0.5)] * 5).startswith("neither")
     assert sr.roll_verdict([row(-1.0, 0.2)] * 10).startswith("void")
+
+
+def test_bodies_are_grouped_by_pair_and_side(sr):
+    assert [sr.pair_of(b) for b in ("FL_leg", "MR_bend", "RR_arc", "chassis")] == ["front", "middle", "rear", "chassis"]
+    assert [sr.side_of(b) for b in ("FL_leg", "ML_arc", "RR_bend", "chassis")] == ["left", "left", "right", "chassis"]
