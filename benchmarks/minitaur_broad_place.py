@@ -24,6 +24,7 @@ import sys
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
+from benchmarks.minitaur_sensitivity import resize  # noqa: E402  (the grid and replicates of a spec's text)
 from gaitjax.studies.minitaur import apply_values, interval_text  # noqa: E402
 
 FIVE = {"servo.kd": 0.6, "servo.ki": 0.0, "ellipse.tilt": 0.3}
@@ -39,13 +40,6 @@ def variants() -> list[tuple[str, dict]]:
     out = [("five", dict(FIVE)), ("ten", dict(TEN))]
     out += [(k, {**FIVE, p: TEN[p]}) for k, p in SWITCH.items()]
     return out
-
-
-def resize(text: str, size: int, replicates: int) -> str:
-    import re
-
-    text = re.sub(r"(linspace\s*=\s*\[[^\]]*,\s*)(\d+)(\s*\])", lambda m: f"{m.group(1)}{size}{m.group(3)}", text)
-    return re.sub(r"(\[replicates\][^\[]*?\bn\s*=\s*)(\d+)", lambda m: f"{m.group(1)}{replicates}", text, flags=re.S)
 
 
 def period_step(spec_text: str) -> float:

@@ -140,9 +140,9 @@ def offset_verdict(rows: dict, n: int) -> str:
         return f"unstable: a start off uphill grows on its own side ({grew(pos, rows[pos])} of {n} at {pos:+g} deg, " \
                f"{grew(neg, rows[neg])} of {n} at {neg:+g} deg)"
     ends = list(rows[pos]) + list(rows[neg])
+    z = list(rows.get(0.0, []))
     for side, name in ((1, "left"), (-1, "right")):
         k = sum(1 for h in ends if h * side > 0)
-        z = [h for h in rows.get(0.0, [])]
         kz = sum(1 for h in z if h * side > 0)
         if k >= len(ends) - 1 and (not z or kz >= len(z) - 1):
             return f"bias: the gait turns {name} ({k} of {len(ends)} at +-offsets" + \
@@ -152,6 +152,22 @@ def offset_verdict(rows: dict, n: int) -> str:
 
 #: leg pairs by the first letter of a leg body's name; the chassis apart
 PAIRS = ("front", "middle", "rear", "chassis")
+
+
+def axis_moment_parts(pos: np.ndarray, force: np.ndarray, com: np.ndarray, axis: np.ndarray,
+                      parts: dict, groups: list[str]) -> dict:
+    """The moments (N m) about ``axis`` (a unit vector through ``com``) of contact forces
+    ``force`` (k, 3, world, on the robot) at ``pos`` (k, 3), each force's component along each
+    unit vector of ``parts`` ({name: e}) apart: [(p - c) x (f . e) e] . axis. Returns
+    ``{(group, part): moment}`` summed over the contacts of each of ``groups``."""
+    r = np.asarray(pos, float) - np.asarray(com, float)
+    f = np.asarray(force, float)
+    out = {}
+    for part, e in parts.items():
+        m = np.cross(r, (f @ e)[:, None] * e) @ axis
+        for g, m_ in zip(groups, m):
+            out[(g, part)] = out.get((g, part), 0.0) + float(m_)
+    return out
 
 
 def yaw_moment_parts(pos: np.ndarray, force: np.ndarray, com: np.ndarray, psi_up: float,
@@ -164,15 +180,7 @@ def yaw_moment_parts(pos: np.ndarray, force: np.ndarray, com: np.ndarray, psi_up
     ``{(group, "up" | "across"): moment}`` summed over the contacts of each of ``groups``."""
     u = np.array([math.cos(psi_up), math.sin(psi_up), 0.0])
     w = np.array([-u[1], u[0], 0.0])
-    r = np.asarray(pos, float) - np.asarray(com, float)
-    f = np.asarray(force, float)
-    out = {}
-    for part, e in (("up", u), ("across", w)):
-        fe = (f @ e)[:, None] * e  # the component, as a vector
-        mz = r[:, 0] * fe[:, 1] - r[:, 1] * fe[:, 0]  # (Y2)
-        for g, m_ in zip(groups, mz):
-            out[(g, part)] = out.get((g, part), 0.0) + float(m_)
-    return out
+    return axis_moment_parts(pos, force, com, np.array([0.0, 0.0, 1.0]), {"up": u, "across": w}, groups)  # (Y2)
 
 
 def uphill_reaction_sums(pos, force, com, psi_up: float, heading: float) -> tuple[float, float]:
@@ -210,8 +218,9 @@ def moment_verdict(rows: list[dict]) -> str:
            f"is the largest in {top_pair.count(tp)} of {n}, the {tc} components' the larger in {top_part.count(tc)} of {n}"
 
 
-def replayed_contacts(ev, flat_row: dict, qpos, qvel, ctrl, ticks):
-    """Per tick ``f`` of ``ticks`` (each >= 1) of one recorded rollout, replayed in the C engine:
+def replayed_contacts(ev, row, qpos, qvel, ctrl, ticks):
+    """Per tick ``f`` of ``ticks`` (each >= 1) of one recorded rollout whose model is ``row``
+    (``benchmarks.rhex_energy_budget.row_model`` of its parameters), replayed in the C engine:
     the state it started from (frame f - 1), its actuator inputs (``ctrl[f]``) and the model it
     stepped (the row's model fields and those the robot's ``act`` set for it, as
     ``benchmarks/rhex_energy_budget.py --dissipation`` replays a tick), then ``mj_forward``.
@@ -220,12 +229,12 @@ def replayed_contacts(ev, flat_row: dict, qpos, qvel, ctrl, ticks):
     centre of mass and the chassis's orientation; ticks with no floor contact are skipped."""
     import mujoco
 
-    from benchmarks.rhex_energy_budget import row_model, tick_fields
+    from benchmarks.rhex_energy_budget import tick_fields
 
     ticks = np.asarray(ticks)
     if ticks.size == 0:
         return
-    mx, params, m = row_model(ev, flat_row)
+    mx, params, m = row
     d = mujoco.MjData(m)
     tf = tick_fields(ev, mx, params, qpos[ticks - 1], qvel[ticks - 1], ctrl[ticks])
     floor = {i for i in range(m.ngeom) if m.geom_bodyid[i] == 0}
@@ -269,6 +278,8 @@ def contact_moments(ev, flat_row: dict, qpos, qvel, ctrl, psi_up: float, limit_d
     pair's share of the normal force), ``centre`` (:func:`uphill_reaction_sums`' ratio over the
     window's sums), ``ticks``, ``t_end`` (s, the window's end) and ``weight_check`` (the mean
     normal force over m g cos(theta))."""
+    from benchmarks.rhex_energy_budget import row_model
+
     n0 = max(ev.n_settle, 1)
     err = signed_off_uphill(qpos, psi_up)
     over = np.flatnonzero(np.abs(err[n0:]) > math.radians(limit_deg))
@@ -279,7 +290,8 @@ def contact_moments(ev, flat_row: dict, qpos, qvel, ctrl, psi_up: float, limit_d
     acc = {(g, p): 0.0 for g in PAIRS for p in ("up", "across")}
     load = dict.fromkeys(PAIRS, 0.0)
     centre, nc, fz_sum = 0.0, 0.0, 0.0
-    for f, pos, frc, names, com, quat in replayed_contacts(ev, flat_row, qpos, qvel, ctrl, ticks):
+    row = row_model(ev, flat_row)  # its model: the replay's, its mass and its tilted gravity
+    for f, pos, frc, names, com, quat in replayed_contacts(ev, row, qpos, qvel, ctrl, ticks):
         grp = [pair_of(b) for b in names]
         sgn = math.copysign(1.0, float(err[f - 1]))
         for k, v in yaw_moment_parts(pos, frc, com, psi_up, grp).items():
@@ -297,9 +309,7 @@ def contact_moments(ev, flat_row: dict, qpos, qvel, ctrl, psi_up: float, limit_d
     res["centre"] = centre / nc if nc else math.nan  # over the window's sums, not a mean of ratios
     res["ticks"] = k
     res["t_end"] = float(ev.time[n1 - 1])
-    from benchmarks.rhex_energy_budget import row_model
-
-    _, _, mrow = row_model(ev, flat_row)  # the row's model: its mass and its tilted gravity
+    mrow = row[2]
     g_n = abs(float(mrow.opt.gravity[2]))  # the gravity's normal part, g cos(theta)
     res["weight_check"] = (fz_sum / k) / (float(np.sum(mrow.body_mass)) * g_n) if g_n else math.nan
     return res
@@ -314,15 +324,7 @@ def roll_moment_parts(pos: np.ndarray, force: np.ndarray, com: np.ndarray, headi
     Returns ``{(group, "normal" | "lateral"): moment}`` summed over each of ``groups``."""
     h = np.array([math.cos(heading_rad), math.sin(heading_rad), 0.0])
     lat = np.array([-h[1], h[0], 0.0])
-    r = np.asarray(pos, float) - np.asarray(com, float)
-    f = np.asarray(force, float)
-    out = {}
-    for part, e in (("normal", np.array([0.0, 0.0, 1.0])), ("lateral", lat)):
-        fe = (f @ e)[:, None] * e
-        mh = np.cross(r, fe) @ h  # (Y3)
-        for g, m_ in zip(groups, mh):
-            out[(g, part)] = out.get((g, part), 0.0) + float(m_)
-    return out
+    return axis_moment_parts(pos, force, com, h, {"normal": np.array([0.0, 0.0, 1.0]), "lateral": lat}, groups)  # (Y3)
 
 
 SIDES = ("left", "right", "chassis")
@@ -359,7 +361,9 @@ def roll_moments(ev, flat_row: dict, qpos, qvel, ctrl, t_fall: float, window: fl
     _, roll = chassis_pitch_roll(qpos[f_fall][3:7])
     sgn = math.copysign(1.0, roll)
     acc = {(g, p): 0.0 for g in SIDES for p in ("normal", "lateral")}
-    for f, pos, frc, names, com, quat in replayed_contacts(ev, flat_row, qpos, qvel, ctrl, sel):
+    from benchmarks.rhex_energy_budget import row_model
+
+    for f, pos, frc, names, com, quat in replayed_contacts(ev, row_model(ev, flat_row), qpos, qvel, ctrl, sel):
         for k, v in roll_moment_parts(pos, frc, com, heading(quat), [side_of(b) for b in names]).items():
             acc[k] += sgn * v
     k = max(len(sel), 1)
